@@ -1,0 +1,1 @@
+"""Gymnasium and PettingZoo environments over the magbot_rl simulation core (not built yet)."""

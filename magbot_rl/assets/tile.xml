@@ -1,0 +1,11 @@
+<!-- One Beckhoff XPlanar APS4322 tile: 0.24 m x 0.24 m, surface at z = 0 of its frame.
+     The scene builder copies it once per True entry of the tile layout. -->
+<mujoco model="xplanar_tile">
+  <worldbody>
+    <body name="tile">
+      <!-- contype 1 = tiles; conaffinity: movers (2), MagBot parts (4), fingers (8), objects (16). -->
+      <geom name="surface" type="box" size="0.1195 0.1195 0.005" pos="0 0 -0.005" contype="1" conaffinity="30"
+            rgba="0.25 0.27 0.3 1"/>
+    </body>
+  </worldbody>
+</mujoco>

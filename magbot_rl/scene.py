@@ -1,0 +1,244 @@
+"""Scene builder: tile layout, movers, Gripper MagBots, cubes and pedestals composed with ``mujoco.MjSpec``.
+
+The parts come from the MJCF files in ``magbot_rl/assets``; this module only places and connects them. Names in
+the compiled model: ``tile{i}_{j}/``, ``mover{k}/`` (MagBot b owns movers 3b..3b+2, free movers follow),
+``magbot{b}/``, ``cube{c}/``, ``pedestal{p}/``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from magbot_rl.constants import GEOMETRY, MOVER, MagBotGeometry
+from magbot_rl.kinematics import (
+    POSE_FIELDS,
+    check_workspace,
+    describe_limits,
+    inverse_kinematics,
+    mover_distances,
+    platform_height,
+    require_finite,
+)
+from magbot_rl.layout import TileLayout, squares_overlap
+
+ASSETS = Path(__file__).parent / "assets"
+PHYSICS_TIMESTEP_S = 0.001  # the XPlanar control cycle
+MOVER_JOINTS = ("x", "y", "z", "alpha", "beta", "gamma")
+
+
+@dataclass(frozen=True)
+class MagBotConfig:
+    """Start of one Gripper MagBot: gripper pose (x, y, z, alpha, beta, gamma, f) in m/rad and its mode."""
+
+    pose: tuple[float, ...] = (0.48, 0.36, 0.38, 0.0, 0.0, 0.0, 0.010)
+    single_track: bool = False
+
+
+@dataclass(frozen=True)
+class CubeConfig:
+    """A 16 mm product cube: centre position (m) and orientation quaternion (w, x, y, z); red half up by default."""
+
+    position_m: tuple[float, float, float]
+    quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class PedestalConfig:
+    """A static block standing on the floor: footprint centre and size (m) and top height (m)."""
+
+    centre_xy_m: tuple[float, float]
+    size_xy_m: tuple[float, float] = (0.06, 0.06)
+    height_m: float = 0.1
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """What a scene holds. Free movers are (x, y, gamma) starts in m/rad."""
+
+    layout: TileLayout = field(default_factory=TileLayout.grid)
+    magbots: tuple[MagBotConfig, ...] = (MagBotConfig(),)
+    free_movers: tuple[tuple[float, float, float], ...] = ()
+    cubes: tuple[CubeConfig, ...] = ()
+    pedestals: tuple[PedestalConfig, ...] = ()
+    z_m: float = MOVER.z_m  # mover flight altitude (m)
+
+    def __post_init__(self) -> None:
+        for index, magbot in enumerate(self.magbots):
+            pose = require_finite(magbot.pose, f"magbots[{index}].pose", POSE_FIELDS)
+            flags = int(check_workspace(pose, magbot.single_track, self.layout, self.z_m))
+            if flags:
+                raise ValueError(f"magbots[{index}].pose {magbot.pose} breaks {describe_limits(flags)}")
+        starts = self.initial_movers()
+        on_tiles = self.layout.footprint_on_tiles(starts[:, :2], starts[:, 2])
+        if not on_tiles.all():
+            raise ValueError(f"movers {np.flatnonzero(~on_tiles).tolist()} start off the tile layout")
+        for a in range(len(starts)):
+            for b in range(a + 1, len(starts)):
+                if squares_overlap(starts[a, :2], starts[a, 2], starts[b, :2], starts[b, 2]):
+                    raise ValueError(f"movers {a} and {b} overlap at the start")
+
+    @property
+    def n_movers(self) -> int:
+        """All movers: three per MagBot, then the free ones."""
+        return 3 * len(self.magbots) + len(self.free_movers)
+
+    def initial_movers(self) -> np.ndarray:
+        """Start (x, y, gamma) of every mover: ``(n_movers, 3)``."""
+        rows = [inverse_kinematics(np.array(m.pose), self.z_m, m.single_track) for m in self.magbots] + [
+            np.array(self.free_movers, dtype=float).reshape(-1, 3)
+        ]
+        return np.concatenate(rows, axis=0)
+
+
+def magbot_joint_positions(
+    pose: np.ndarray, single_track: bool, z_m: float = MOVER.z_m, geometry: MagBotGeometry = GEOMETRY
+) -> dict[str, np.ndarray]:
+    """Joint positions of one MagBot model (names as in ``magbot.xml``) that close its chain at ``pose``."""
+    g = geometry
+    pose = np.asarray(pose, dtype=float)
+    movers = inverse_kinematics(pose, z_m, single_track, g)
+    alpha, beta, gamma, f = pose[3:]
+    z_p = platform_height(pose, z_m, g)
+    d12, _ = mover_distances(z_p, single_track, g)
+    rise12 = z_p - g.z_b12 - g.z_t12
+    lean12 = d12 / 2 - g.x_b12 - g.x_t12
+    rise3 = z_p - g.z_b3 - g.z_t3
+    lean3 = np.sqrt(max(g.k3**2 - rise3**2, 0.0)) * (-1.0 if single_track else 1.0)
+    link12 = np.arctan2(lean12, rise12)
+    link3 = np.arctan2(-lean3, rise3)
+    centre = (movers[0, :2] + movers[1, :2]) / 2
+    return {
+        "platform": np.array([*centre, z_p + z_m, np.cos(gamma / 2), 0.0, 0.0, np.sin(gamma / 2)]),
+        "link1": np.array([link12]),
+        "base1": np.array([-link12]),
+        "gear1": np.array([movers[0, 2] - gamma]),
+        "link2": np.array([-link12]),
+        "base2": np.array([link12]),
+        "gear2": np.array([movers[1, 2] - gamma]),
+        "link3": np.array([link3]),
+        "base3": np.array([-link3]),
+        "gear3": np.array([movers[2, 2] - gamma]),
+        "alpha": np.array([alpha]),
+        "beta": np.array([beta]),
+        "finger_left": np.array([f / 2]),
+        "finger_right": np.array([f / 2]),
+        "pad_left": np.array([0.0]),
+        "pad_right": np.array([0.0]),
+    }
+
+
+def _look_at_quat(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
+    forward = (target - eye) / np.linalg.norm(target - eye)
+    z_axis = -forward
+    x_axis = np.cross([0.0, 0.0, 1.0], z_axis)
+    x_axis /= np.linalg.norm(x_axis)
+    y_axis = np.cross(z_axis, x_axis)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.column_stack([x_axis, y_axis, z_axis]).flatten())
+    return quat
+
+
+def _add_contact_sensor(spec: mujoco.MjSpec, name: str, first: tuple, second: tuple) -> None:
+    """Contact sensor counting contacts between two (objtype, name) sets; data 'found' (count of contacts)."""
+    spec.add_sensor(
+        name=name,
+        type=mujoco.mjtSensor.mjSENS_CONTACT,
+        objtype=first[0],
+        objname=first[1],
+        reftype=second[0],
+        refname=second[1],
+        intprm=[1, 0, 1],
+    )
+
+
+def build_spec(config: SceneConfig) -> mujoco.MjSpec:
+    """Compose the scene as an ``MjSpec`` (not yet compiled)."""
+    spec = mujoco.MjSpec()
+    spec.modelname = "magbot_scene"
+    spec.option.timestep = PHYSICS_TIMESTEP_S
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = 10.0
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 960
+    size_x, size_y = config.layout.size_m
+    centre = np.array([size_x / 2, size_y / 2, 0.0])
+    spec.worldbody.add_light(pos=[size_x / 2, size_y / 2, 2.5], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8])
+    spec.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[size_x, size_y, 0.01],
+        pos=[*centre[:2], -0.06],
+        contype=0,
+        conaffinity=0,
+        rgba=[0.12, 0.12, 0.14, 1],
+    )
+    eye = centre + np.array([0.0, -1.1 * max(size_x, size_y) - 0.3, 0.9 * max(size_x, size_y) + 0.3])
+    spec.worldbody.add_camera(name="overview", pos=eye, quat=_look_at_quat(eye, centre))
+
+    tiles = spec.worldbody.add_body(name="tiles")
+    tile_spec = mujoco.MjSpec.from_file(str(ASSETS / "tile.xml"))
+    half = config.layout.tile_size_m / 2
+    for i, j in zip(*np.nonzero(config.layout.mask)):
+        frame = tiles.add_frame(pos=[i * 2 * half + half, j * 2 * half + half, 0.0])
+        spec.attach(tile_spec.copy(), prefix=f"tile{i}_{j}/", frame=frame)
+
+    mover_spec = mujoco.MjSpec.from_file(str(ASSETS / "mover.xml"))
+    for k in range(config.n_movers):
+        spec.attach(mover_spec.copy(), prefix=f"mover{k}/", frame=spec.worldbody.add_frame())
+
+    magbot_spec = mujoco.MjSpec.from_file(str(ASSETS / "magbot.xml"))
+    for b in range(len(config.magbots)):
+        spec.attach(magbot_spec.copy(), prefix=f"magbot{b}/", frame=spec.worldbody.add_frame())
+        for leg in range(3):
+            spec.add_equality(
+                name=f"magbot{b}/bearing{leg + 1}",
+                type=mujoco.mjtEq.mjEQ_WELD,
+                objtype=mujoco.mjtObj.mjOBJ_SITE,
+                name1=f"magbot{b}/gear{leg + 1}",
+                name2=f"mover{3 * b + leg}/frame",
+                solref=[0.002, 1.0],
+                solimp=[0.99, 0.999, 0.001, 0.5, 2.0],
+            )
+
+    cube_spec = mujoco.MjSpec.from_file(str(ASSETS / "cube.xml"))
+    for c, cube in enumerate(config.cubes):
+        frame = spec.worldbody.add_frame(pos=list(cube.position_m), quat=list(cube.quat))
+        spec.attach(cube_spec.copy(), prefix=f"cube{c}/", frame=frame)
+
+    pedestal_spec = mujoco.MjSpec.from_file(str(ASSETS / "pedestal.xml"))
+    for p, pedestal in enumerate(config.pedestals):
+        frame = spec.worldbody.add_frame(pos=[*pedestal.centre_xy_m, 0.0])
+        spec.attach(pedestal_spec.copy(), prefix=f"pedestal{p}/", frame=frame)
+        block = spec.geom(f"pedestal{p}/block")
+        block.size = [pedestal.size_xy_m[0] / 2, pedestal.size_xy_m[1] / 2, pedestal.height_m / 2]
+        block.pos = [0.0, 0.0, pedestal.height_m / 2]
+        spec.site(f"pedestal{p}/top").pos = [0.0, 0.0, pedestal.height_m]
+
+    body, subtree = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_XBODY
+    for a in range(config.n_movers):
+        for b in range(a + 1, config.n_movers):
+            _add_contact_sensor(
+                spec, f"contact/mover{a}-mover{b}", (body, f"mover{a}/mover"), (body, f"mover{b}/mover")
+            )
+    objects = [f"cube{c}/cube" for c in range(len(config.cubes))]
+    objects += [f"pedestal{p}/pedestal" for p in range(len(config.pedestals))]
+    for b in range(len(config.magbots)):
+        magbot = (subtree, f"magbot{b}/platform")
+        _add_contact_sensor(spec, f"contact/magbot{b}-tiles", magbot, (subtree, "tiles"))
+        for name in objects:
+            _add_contact_sensor(spec, f"contact/magbot{b}-{name.split('/')[0]}", magbot, (body, name))
+        for c in range(len(config.cubes)):
+            for side in ("left", "right"):
+                pad = (body, f"magbot{b}/pad_{side}")
+                _add_contact_sensor(spec, f"grasp/magbot{b}-pad_{side}-cube{c}", pad, (body, f"cube{c}/cube"))
+    return spec
+
+
+def build_model(config: SceneConfig) -> mujoco.MjModel:
+    """Compile the scene described by ``config``."""
+    return build_spec(config).compile()

@@ -1,0 +1,491 @@
+"""The simulation object: a compiled scene, the movers' set-point generator, and measurements of the result.
+
+Python runs once per control period (default 40 ms): it plans the set-points of the period's physics steps,
+hands them to ``mujoco.rollout`` (C code, 1 ms steps), and reads back the period's contact sensors and mover
+states, so collisions between control steps are seen.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from magbot_rl.constants import GEOMETRY
+from magbot_rl.control import MotionLimits, plan_period
+from magbot_rl.kinematics import (
+    MOVER_FIELDS,
+    POSE_FIELDS,
+    check_workspace,
+    describe_limits,
+    forward_kinematics,
+    inverse_kinematics,
+    inverse_kinematics_unchecked,
+    require_finite,
+    sample_reachable_poses,
+)
+from magbot_rl.scene import MOVER_JOINTS, SceneConfig, build_model, magbot_joint_positions
+
+_STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_SETTLED_DISTANCE = 1e-9  # set-point distance (channel units) at which a mode switch's raise phase is done
+
+
+@dataclass(frozen=True)
+class Collisions:
+    """Collisions seen in any physics step of the last advance, by kind (mover and MagBot indices)."""
+
+    mover_mover: tuple[tuple[int, int], ...] = ()
+    mover_off_tiles: tuple[int, ...] = ()
+    magbot_tiles: tuple[int, ...] = ()
+    magbot_objects: tuple[tuple[int, str], ...] = ()
+
+    def counts(self) -> dict[str, int]:
+        """Number of colliding pairs (or movers off the tiles) per kind."""
+        return {
+            "mover_mover": len(self.mover_mover),
+            "mover_off_tiles": len(self.mover_off_tiles),
+            "magbot_tiles": len(self.magbot_tiles),
+            "magbot_objects": len(self.magbot_objects),
+        }
+
+    def __bool__(self) -> bool:
+        return any(self.counts().values())
+
+    def union(self, other: Collisions) -> Collisions:
+        """Collisions seen in either advance."""
+        return Collisions(
+            *(tuple(sorted(set(mine) | set(theirs))) for mine, theirs in zip(vars(self).values(), vars(other).values()))
+        )
+
+
+_NO_COLLISIONS = Collisions()
+
+
+@dataclass
+class _Index:
+    """Addresses in the compiled model."""
+
+    mover_qpos: np.ndarray  # (n_movers, 6)
+    mover_dof: np.ndarray  # (n_movers, 6)
+    mover_actuator: np.ndarray  # (n_movers, 6)
+    velocity_feedforward_s: np.ndarray  # (n_movers, 6) kv / kp of each actuator
+    planar_yaw_actuators: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # x, y, gamma ids
+    planar_yaw_feedforward_s: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (n_movers, 3)
+    magbot_joints: list[dict[str, tuple[int, int]]] = field(default_factory=list)  # name -> (qpos adr, width)
+    gripper_site: list[int] = field(default_factory=list)
+    pad_sites: list[tuple[int, int]] = field(default_factory=list)
+    platform_body: list[int] = field(default_factory=list)
+    cube_qpos: list[int] = field(default_factory=list)
+    mover_pairs: list[tuple[int, int]] = field(default_factory=list)  # movers (a, b) of each pair sensor
+    mover_pair_adr: list[int] = field(default_factory=list)
+    tile_magbots: list[int] = field(default_factory=list)
+    tile_adr: list[int] = field(default_factory=list)
+    objects: list[tuple[int, str]] = field(default_factory=list)  # (magbot, object name) of each object sensor
+    object_adr: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    grasp_adr: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))  # pad sensors, (O, 2)
+    grasp_weight: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # 1 where the pad sensor exists
+
+
+def _joint_address(model: mujoco.MjModel, name: str) -> tuple[int, int]:
+    joint = model.joint(name)
+    width = {0: 7, 1: 4, 2: 1, 3: 1}[int(joint.type[0])]
+    return int(joint.qposadr[0]), width
+
+
+def _build_index(model: mujoco.MjModel, config: SceneConfig) -> _Index:
+    n = config.n_movers
+    qpos = np.array([[model.joint(f"mover{k}/{a}").qposadr[0] for a in MOVER_JOINTS] for k in range(n)])
+    dof = np.array([[model.joint(f"mover{k}/{a}").dofadr[0] for a in MOVER_JOINTS] for k in range(n)])
+    act = np.array([[model.actuator(f"mover{k}/{a}").id for a in MOVER_JOINTS] for k in range(n)])
+    feedforward = -model.actuator_biasprm[act, 2] / model.actuator_gainprm[act, 0]
+    index = _Index(qpos, dof, act, feedforward, act[:, [0, 1, 5]].ravel(), feedforward[:, [0, 1, 5]])
+    joint_names = list(magbot_joint_positions(np.array(config.magbots[0].pose), False).keys()) if config.magbots else []
+    for b in range(len(config.magbots)):
+        index.magbot_joints.append({name: _joint_address(model, f"magbot{b}/{name}") for name in joint_names})
+        index.gripper_site.append(model.site(f"magbot{b}/gripper").id)
+        index.pad_sites.append((model.site(f"magbot{b}/pad_left").id, model.site(f"magbot{b}/pad_right").id))
+        index.platform_body.append(model.body(f"magbot{b}/platform").id)
+    index.cube_qpos = [_joint_address(model, f"cube{c}/cube")[0] for c in range(len(config.cubes))]
+    object_adr, grasp_adr = [], []
+    for sensor in range(model.nsensor):
+        kind, _, pair = model.sensor(sensor).name.partition("/")
+        first, _, second = pair.partition("-")
+        adr = int(model.sensor_adr[sensor])
+        if kind != "contact":
+            continue
+        if first.startswith("mover"):
+            index.mover_pairs.append((int(first[len("mover") :]), int(second[len("mover") :])))
+            index.mover_pair_adr.append(adr)
+        elif second == "tiles":
+            index.tile_magbots.append(int(first[len("magbot") :]))
+            index.tile_adr.append(adr)
+        else:
+            index.objects.append((int(first[len("magbot") :]), second))
+            object_adr.append(adr)
+            pads = [f"grasp/{first}-pad_{side}-{second}" for side in ("left", "right")]
+            grasp_adr.append(
+                [int(model.sensor_adr[model.sensor(p).id]) if second.startswith("cube") else 0 for p in pads]
+            )
+    index.object_adr = np.array(object_adr, dtype=int)
+    index.grasp_adr = np.array(grasp_adr, dtype=int).reshape(-1, 2)
+    index.grasp_weight = np.array(
+        [[1.0, 1.0] if name.startswith("cube") else [0.0, 0.0] for _, name in index.objects]
+    ).reshape(-1, 2)
+    return index
+
+
+def _rotation_angles(rotation: np.ndarray, heading_rad: float) -> tuple[float, float]:
+    """alpha, beta of R = Rz(gamma) Rx(alpha) Rz(beta) given gamma; well defined also at alpha = 0."""
+    cos, sin = np.cos(heading_rad), np.sin(heading_rad)
+    local = np.array([[cos, sin, 0.0], [-sin, cos, 0.0], [0.0, 0.0, 1.0]]) @ rotation
+    return float(np.arctan2(-local[1, 2], local[2, 2])), float(np.arctan2(-local[0, 1], local[0, 0]))
+
+
+def _nearest_turn(angle: float, reference: float) -> float:
+    return angle + 2 * np.pi * np.round((reference - angle) / (2 * np.pi))
+
+
+class Simulation:
+    """Three-mover Gripper MagBots (and free movers) on a tile layout, driven through the set-point generator.
+
+    ``control_period_s`` must be a whole number of 1 ms physics steps. Commands take effect at the next
+    :meth:`step`; each step advances whole control periods.
+    """
+
+    def __init__(
+        self,
+        scene: SceneConfig | None = None,
+        control_period_s: float = 0.04,
+        limits: MotionLimits | None = None,
+        seed: int | None = None,
+    ) -> None:
+        self.scene = scene if scene is not None else SceneConfig()
+        self.limits = limits if limits is not None else MotionLimits()
+        self.model = build_model(self.scene)
+        self.data = mujoco.MjData(self.model)
+        steps = control_period_s / self.model.opt.timestep
+        if not (np.isfinite(steps) and steps >= 1 and abs(steps - round(steps)) < 1e-9):
+            raise ValueError(
+                f"control_period_s must be a positive multiple of the {self.model.opt.timestep} s physics step, "
+                f"got {control_period_s}"
+            )
+        self.steps_per_period = int(round(steps))
+        self.control_period_s = self.steps_per_period * self.model.opt.timestep
+        self._index = _build_index(self.model, self.scene)
+        self._rollout = rollout.Rollout(nthread=0)
+        n_state = mujoco.mj_stateSize(self.model, _STATE_SPEC)
+        self._state = np.zeros(n_state)
+        self._states = np.zeros((1, self.steps_per_period, n_state))
+        self._sensors = np.zeros((1, self.steps_per_period, self.model.nsensordata))
+        self._ctrl = np.zeros((1, self.steps_per_period, self.model.nu))
+        self.rng = np.random.default_rng(seed)
+        self.reset(seed)
+
+    # ------------------------------------------------------------------ reset and commands
+    def reset(
+        self,
+        seed: int | None = None,
+        magbot_poses: np.ndarray | None = None,
+        randomize: bool = False,
+    ) -> None:
+        """Put every body back at its start and stop all motion.
+
+        ``seed`` reseeds :attr:`rng`; ``magbot_poses`` ``(n_magbots, 7)`` overrides the scene's start poses;
+        ``randomize`` draws them instead from the reachable workspace with :attr:`rng` (modes as configured).
+        """
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        modes = [m.single_track for m in self.scene.magbots]
+        if randomize:
+            poses = (
+                np.stack(
+                    [sample_reachable_poses(self.rng, 1, self.scene.layout, mode, self.scene.z_m)[0] for mode in modes]
+                )
+                if modes
+                else np.zeros((0, 7))
+            )
+        elif magbot_poses is not None:
+            poses = require_finite(np.atleast_2d(magbot_poses), "magbot_poses", POSE_FIELDS)
+            if len(poses) != len(modes):
+                raise ValueError(f"magbot_poses must hold {len(modes)} poses, got {len(poses)}")
+        else:
+            poses = np.array([m.pose for m in self.scene.magbots], dtype=float).reshape(-1, 7)
+        for b, (pose, mode) in enumerate(zip(poses, modes)):
+            flags = int(check_workspace(pose, mode, self.scene.layout, self.scene.z_m))
+            if flags:
+                raise ValueError(f"start pose of MagBot {b} {pose.tolist()} breaks {describe_limits(flags)}")
+        mujoco.mj_resetData(self.model, self.data)
+        movers = self.scene.initial_movers()
+        if len(poses):
+            movers[: 3 * len(poses)] = inverse_kinematics(poses, self.scene.z_m, np.array(modes)).reshape(-1, 3)
+        qpos = self.data.qpos
+        qpos[self._index.mover_qpos[:, 0]] = movers[:, 0]
+        qpos[self._index.mover_qpos[:, 1]] = movers[:, 1]
+        qpos[self._index.mover_qpos[:, 2]] = self.scene.z_m
+        qpos[self._index.mover_qpos[:, 5]] = movers[:, 2]
+        for b, (pose, mode) in enumerate(zip(poses, modes)):
+            for name, values in magbot_joint_positions(pose, mode, self.scene.z_m).items():
+                adr, width = self._index.magbot_joints[b][name]
+                qpos[adr : adr + width] = values
+        for adr, cube in zip(self._index.cube_qpos, self.scene.cubes):
+            qpos[adr : adr + 7] = [*cube.position_m, *cube.quat]
+        # Set-point state. Pose channels: one per MagBot (rows of _pose_*); mover channels: every mover.
+        self._pose_q, self._pose_v, self._pose_target = poses.copy(), np.zeros_like(poses), poses.copy()
+        self._single_track = np.array(modes, dtype=bool)
+        self._raw = np.zeros(len(poses), dtype=bool)  # MagBots driven by raw mover commands
+        self._pending: list[tuple[np.ndarray, bool] | None] = [None] * len(poses)  # mode switches under way
+        self._mover_q = movers.copy()
+        self._mover_v = np.zeros_like(movers)
+        self._mover_target = movers.copy()
+        self._update_channels()
+        self._hold_controls()
+        mujoco.mj_forward(self.model, self.data)
+        self.last_collisions = Collisions()
+
+    def _hold_controls(self) -> None:
+        act = self._index.mover_actuator
+        for ctrl in (self.data.ctrl, *self._ctrl[0]):
+            ctrl[act[:, [0, 1, 5]]] = self._mover_q
+            ctrl[act[:, 2]] = self.scene.z_m  # flight altitude and level movers never change
+            ctrl[act[:, 3]] = ctrl[act[:, 4]] = 0.0
+
+    def _update_channels(self) -> None:
+        """Recompute which MagBots run on poses and which movers on raw targets, after a mode change."""
+        self._posed = np.flatnonzero(~self._raw)
+        self._raw_movers = np.ones(self.scene.n_movers, dtype=bool)
+        for b in self._posed:
+            self._raw_movers[3 * b : 3 * b + 3] = False
+        self._posed_movers = np.flatnonzero(~self._raw_movers)
+        modes, z_m = self._single_track[self._posed], self.scene.z_m
+        self._pose_map = lambda q: inverse_kinematics_unchecked(q, z_m, modes)
+        self._pose_jacobians = None  # Jacobians of the IK at the pose set-points, carried between periods
+
+    def command_gripper(self, pose: np.ndarray, single_track: bool | None = None, magbot: int = 0) -> None:
+        """Send MagBot ``magbot``'s gripper towards ``pose`` (7,) through the IK, in mode ``single_track``.
+
+        ``None`` keeps the current mode. Asking for the other mode first raises the platform to its top height
+        (where linkage k3 is vertical and the modes meet) with the rest of the pose held, then carries on in
+        the new mode. Raises ``ValueError`` for non-finite or unreachable poses, naming the limits broken.
+        """
+        pose = require_finite(pose, "pose", POSE_FIELDS).reshape(7)
+        if self._raw[magbot]:
+            self._resume_pose_control(magbot)
+        current = bool(self._single_track[magbot])
+        mode = current if single_track is None else bool(single_track)
+        flags = int(check_workspace(pose, mode, self.scene.layout, self.scene.z_m))
+        if flags:
+            raise ValueError(f"gripper pose {pose.tolist()} is unreachable: it breaks {describe_limits(flags)}")
+        if mode == current:
+            self._pose_target[magbot], self._pending[magbot] = pose, None
+            return
+        raised = self._pose_q[magbot].copy()
+        raised[2] = GEOMETRY.z_p_max + self.scene.z_m + GEOMETRY.n * np.cos(raised[3])
+        flags = int(check_workspace(raised, current, self.scene.layout, self.scene.z_m))
+        if flags:
+            raise ValueError(
+                f"cannot switch mode here: the raised pose {raised.tolist()} breaks {describe_limits(flags)}"
+            )
+        self._pose_target[magbot], self._pending[magbot] = raised, (pose, mode)
+
+    def command_movers(self, targets: np.ndarray, movers: list[int] | None = None) -> None:
+        """Send movers to raw (x, y, gamma) targets ``(k, 3)``; ``movers`` lists their indices (default: all).
+
+        A MagBot whose mover is commanded leaves gripper-pose control until :meth:`command_gripper`; its other
+        movers hold their set-points. The set-point generator still applies the motion limits.
+        """
+        targets = require_finite(np.atleast_2d(targets), "targets", MOVER_FIELDS)
+        indices = list(range(self.scene.n_movers)) if movers is None else [int(k) for k in movers]
+        if len(indices) != len(targets) or not all(0 <= k < self.scene.n_movers for k in indices):
+            raise ValueError(f"need one target per mover index in [0, {self.scene.n_movers}), got {indices}")
+        switched = {k // 3 for k in indices if k < 3 * len(self._raw)} - set(np.flatnonzero(self._raw).tolist())
+        for b in switched:
+            self._raw[b], self._pending[b] = True, None
+        if switched:
+            self._update_channels()
+        self._mover_target[indices] = targets
+
+    def _resume_pose_control(self, magbot: int) -> None:
+        rows = slice(3 * magbot, 3 * magbot + 3)
+        movers, z_m = self._mover_q[rows], self.scene.z_m
+        try:
+            pose, single_track = forward_kinematics(movers, z_m, self._pose_q[magbot, 5])
+        except ValueError as error:
+            raise ValueError(f"MagBot {magbot}'s movers are not where its linkage can be: {error}") from None
+        ahead, _ = forward_kinematics(movers + 1e-6 * self._mover_v[rows], z_m, pose[5])
+        self._pose_q[magbot], self._pose_target[magbot] = pose, pose
+        self._pose_v[magbot] = (ahead - pose) / 1e-6
+        self._single_track[magbot], self._raw[magbot], self._pending[magbot] = bool(single_track), False, None
+        self._update_channels()
+
+    # ------------------------------------------------------------------ stepping
+    def _plan(self) -> np.ndarray:
+        """Mover set-points for this period, start and every step: ``(steps + 1, n_movers, 3)``."""
+        steps, period, dt = self.steps_per_period, self.control_period_s, self.model.opt.timestep
+        plan = np.empty((steps + 1, self.scene.n_movers, 3))
+        for b, pending in enumerate(self._pending):
+            if pending is not None and np.linalg.norm(self._pose_target[b] - self._pose_q[b]) < _SETTLED_DISTANCE:
+                # At the top height both modes give the same movers: flip and head for the final pose.
+                self._pose_target[b], self._single_track[b] = pending
+                self._pending[b] = None
+                self._update_channels()
+        posed = self._posed
+        if len(posed):
+            q_sub, rate, movers, self._pose_jacobians = plan_period(
+                self._pose_q[posed],
+                self._pose_v[posed],
+                self._pose_target[posed],
+                self._pose_map,
+                self.limits,
+                period,
+                steps,
+                self._pose_jacobians,
+            )
+            self._pose_q[posed], self._pose_v[posed] = q_sub[-1], rate
+            plan[:, self._posed_movers] = movers.reshape(steps + 1, -1, 3)
+            self._mover_v[self._posed_movers] = (plan[-1, self._posed_movers] - plan[-2, self._posed_movers]) / dt
+        raw = self._raw_movers
+        if raw.any():
+            _, rate, movers, _ = plan_period(
+                self._mover_q[raw],
+                self._mover_v[raw],
+                self._mover_target[raw],
+                lambda q: q[..., None, :],
+                self.limits,
+                period,
+                steps,
+            )
+            plan[:, raw] = movers[:, :, 0]
+            self._mover_v[raw] = rate
+        self._mover_q = plan[-1].copy()
+        self._mover_target[self._posed_movers] = self._mover_q[self._posed_movers]
+        return plan
+
+    def _fill_controls(self, plan: np.ndarray) -> None:
+        velocity = (plan[1:] - plan[:-1]) * (1.0 / self.model.opt.timestep)  # (steps, n_movers, 3)
+        self._ctrl[0][:, self._index.planar_yaw_actuators] = (
+            plan[1:] + self._index.planar_yaw_feedforward_s * velocity
+        ).reshape(self.steps_per_period, -1)
+
+    def step(self, n_periods: int = 1) -> Collisions:
+        """Advance ``n_periods`` control periods; returns (and keeps in :attr:`last_collisions`) what collided."""
+        seen = _NO_COLLISIONS
+        for _ in range(int(n_periods)):
+            self._fill_controls(self._plan())
+            mujoco.mj_getState(self.model, self.data, self._state, _STATE_SPEC)
+            self._rollout.rollout(
+                [self.model],
+                [self.data],
+                self._state[None],
+                self._ctrl,
+                control_spec=int(mujoco.mjtState.mjSTATE_CTRL),
+                skip_checks=True,
+                nstep=self.steps_per_period,
+                initial_warmstart=self.data.qacc_warmstart[None],
+                state=self._states,
+                sensordata=self._sensors,
+            )
+            found = self._collisions()
+            seen = seen.union(found) if found else seen
+        self.data.ctrl[:] = self._ctrl[0, -1]
+        mujoco.mj_kinematics(self.model, self.data)
+        self.last_collisions = seen
+        return seen
+
+    def _collisions(self) -> Collisions:
+        index = self._index
+        qpos = self._states[0, :, 1 : 1 + self.model.nq]
+        columns = index.mover_qpos
+        on_tiles = self.scene.layout.footprints_on_tiles(
+            qpos[:, columns[:, 0]], qpos[:, columns[:, 1]], qpos[:, columns[:, 5]]
+        )
+        sensors = self._sensors[0]
+        seen = sensors.max(axis=0)
+        if on_tiles.all() and not seen.any():
+            return _NO_COLLISIONS
+        mover_mover = tuple(pair for pair, adr in zip(index.mover_pairs, index.mover_pair_adr) if seen[adr] > 0)
+        tiles = tuple(b for b, adr in zip(index.tile_magbots, index.tile_adr) if seen[adr] > 0)
+        objects: tuple[tuple[int, str], ...] = ()
+        if len(index.object_adr):
+            # A pad touching a cube is a grasp, not a collision: only contacts beyond the pads' count.
+            touching = sensors[:, index.object_adr] - (sensors[:, index.grasp_adr] * index.grasp_weight).sum(-1)
+            objects = tuple(index.objects[i] for i in np.flatnonzero(touching.max(axis=0) > 0))
+        off_tiles = tuple(np.flatnonzero(~on_tiles.all(axis=0)).tolist())
+        return Collisions(mover_mover, off_tiles, tiles, objects)
+
+    # ------------------------------------------------------------------ measurements
+    @property
+    def time_s(self) -> float:
+        """Simulated time since reset (s)."""
+        return float(self.data.time)
+
+    def mover_poses(self) -> np.ndarray:
+        """Measured mover poses ``(n_movers, 6)``: x, y, z (m), alpha, beta, gamma (rad, gamma multi-turn)."""
+        return self.data.qpos[self._index.mover_qpos].copy()
+
+    def mover_velocities(self) -> np.ndarray:
+        """Mover velocities ``(n_movers, 6)`` in m/s and rad/s, same axes as :meth:`mover_poses`."""
+        return self.data.qvel[self._index.mover_dof].copy()
+
+    def mover_wrenches(self) -> np.ndarray:
+        """Forces (N) and torques (N m) the low-level control applies to each mover ``(n_movers, 6)``.
+
+        Includes the levitation force that carries each mover's own weight and its share of the MagBot.
+        """
+        return self.data.qfrc_actuator[self._index.mover_dof].copy()
+
+    @property
+    def last_controls(self) -> np.ndarray:
+        """Actuator controls applied in each physics step of the last control period ``(steps, nu)``."""
+        return self._ctrl[0].copy()
+
+    def mover_setpoints(self) -> np.ndarray:
+        """Current (x, y, gamma) set-points of all movers ``(n_movers, 3)``."""
+        return self._mover_q.copy()
+
+    def gripper_setpoint(self, magbot: int = 0) -> np.ndarray:
+        """Current set-point pose ``(7,)`` of a MagBot's gripper."""
+        return self._pose_q[magbot].copy()
+
+    def single_track(self, magbot: int = 0) -> bool:
+        """The controller's current mode for a MagBot (True = single-track)."""
+        return bool(self._single_track[magbot])
+
+    def switching_mode(self, magbot: int = 0) -> bool:
+        """Whether a mode switch is still under way."""
+        return self._pending[magbot] is not None
+
+    def finger_opening(self, magbot: int = 0) -> float:
+        """Measured distance between the finger pads (m)."""
+        left, right = self._index.pad_sites[magbot]
+        axis = self.data.site_xmat[self._index.gripper_site[magbot]].reshape(3, 3)[:, 0]
+        return float((self.data.site_xpos[right] - self.data.site_xpos[left]) @ axis)
+
+    def gripper_pose(self, magbot: int = 0) -> np.ndarray:
+        """Gripper pose measured in the model ``(7,)``: the site between the pads, its orientation, the opening.
+
+        gamma is the platform heading; angles are given on the turn nearest the set-point's.
+        """
+        site = self._index.gripper_site[magbot]
+        platform_x = self.data.xmat[self._index.platform_body[magbot]].reshape(3, 3)[:, 0]
+        setpoint = self._pose_q[magbot]
+        gamma = _nearest_turn(float(np.arctan2(platform_x[1], platform_x[0])), setpoint[5])
+        alpha, beta = _rotation_angles(self.data.site_xmat[site].reshape(3, 3), gamma)
+        return np.array(
+            [
+                *self.data.site_xpos[site],
+                _nearest_turn(alpha, setpoint[3]),
+                _nearest_turn(beta, setpoint[4]),
+                gamma,
+                self.finger_opening(magbot),
+            ]
+        )
+
+    def warnings(self) -> dict[str, int]:
+        """MuJoCo warnings raised since reset, by name (empty when the physics is healthy)."""
+        return {
+            mujoco.mjtWarning(i).name: int(self.data.warning[i].number)
+            for i in range(len(self.data.warning))
+            if self.data.warning[i].number
+        }
