@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 
@@ -22,7 +23,9 @@ class MagBotGeometry:
     k3: float = 0.11386  # length of the mover 3 linkage
     s1: float = 0.9969  # rad of mover 1 yaw per rad of gripper rotation
     s2: float = 0.9969  # rad of mover 2 yaw per rad of gripper rotation
-    s3_rad_per_m: float = -3184.19  # rad of mover 3 yaw per metre of finger opening (-182.4376 deg/mm)
+    # rad of mover 3 yaw per metre of finger opening: the paper's -182.4376 deg/mm in SI (SPEC §3 rounds this to
+    # -3184.19; the exact conversion is -3184.137).
+    s3_rad_per_m: float = math.radians(-182.4376) * 1000.0
     finger_opening_max_m: float = 0.017  # largest distance between the finger pads
     alpha_min_rad: float = -3.141592653589793  # gripper pointing down
     alpha_max_rad: float = 0.0  # gripper pointing up

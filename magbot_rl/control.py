@@ -98,12 +98,17 @@ def plan_period(
         jacobians = mover_jacobians(to_movers, q)
     error = target - q
     distance = np.sqrt((error * error).sum(-1))
-    planar, yaw = _mover_rates(jacobians, error / np.maximum(distance, _TINY)[:, None])
+    planar, yaw = _mover_rates(jacobians, error / np.maximum(distance, _TINY)[:, None])  # per unit distance
     seconds_per_unit = np.maximum(planar / limits.speed_m_s, yaw / limits.yaw_rate_rad_s) + _TINY
-    braking_cost = np.maximum(planar / limits.accel_m_s2, yaw / limits.yaw_accel_rad_s2) + _TINY
-    speed = np.minimum(1.0 / seconds_per_unit, np.sqrt(2.0 * _BRAKING_MARGIN * distance / braking_cost))
-    speed = np.minimum(speed, distance / period_s)
-    change = error * (speed / np.maximum(distance, _TINY))[:, None] - v
+    braking = _BRAKING_MARGIN / (np.maximum(planar / limits.accel_m_s2, yaw / limits.yaw_accel_rad_s2) + 1e-12)
+    direction = error / np.maximum(distance, _TINY)[:, None]
+    # Highest end-of-period speed from which the discrete scheme still stops at the target: the distance left
+    # after this period, dist - (v + w) T / 2, must cover w^2 / (2 a) + w T / 2.
+    closing = (v * direction).sum(-1)
+    room = np.maximum(distance - closing * (period_s / 2), 0.0)
+    stop_speed = np.sqrt((braking * period_s) ** 2 + 2.0 * braking * room) - braking * period_s
+    speed = np.minimum(1.0 / seconds_per_unit, stop_speed)
+    change = direction * speed[:, None] - v
     planar_dv, yaw_dv = _mover_rates(jacobians, change)
     excess = np.maximum(planar_dv / (limits.accel_m_s2 * period_s), yaw_dv / (limits.yaw_accel_rad_s2 * period_s))
     v_next = v + change / np.maximum(excess, 1.0)[:, None]

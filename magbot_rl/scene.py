@@ -40,10 +40,14 @@ class MagBotConfig:
 
 @dataclass(frozen=True)
 class CubeConfig:
-    """A 16 mm product cube: centre position (m) and orientation quaternion (w, x, y, z); red half up by default."""
+    """A 16 mm product cube: centre position (m), orientation quaternion (w, x, y, z), red half up by default.
+
+    ``mass_kg`` defaults to the paper's 4 g product; raise it to test payloads (the MagBot carries up to 0.2 kg).
+    """
 
     position_m: tuple[float, float, float]
     quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    mass_kg: float = 0.004
 
 
 @dataclass(frozen=True)
@@ -209,6 +213,8 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
     for c, cube in enumerate(config.cubes):
         frame = spec.worldbody.add_frame(pos=list(cube.position_m), quat=list(cube.quat))
         spec.attach(cube_spec.copy(), prefix=f"cube{c}/", frame=frame)
+        for half in ("white_half", "red_half"):
+            spec.geom(f"cube{c}/{half}").mass = cube.mass_kg / 2
 
     pedestal_spec = mujoco.MjSpec.from_file(str(ASSETS / "pedestal.xml"))
     for p, pedestal in enumerate(config.pedestals):

@@ -133,12 +133,12 @@
       <joint joint="alpha" coef="-0.9969"/>
       <joint joint="beta" coef="0.9969"/>
     </fixed>
-    <!-- lead screw of mover 3: gear3 - alpha - s3 (left + right) = 0, s3 = -3184.19 rad/m -->
+    <!-- lead screw of mover 3: gear3 - alpha - s3 (left + right) = 0, s3 = -182.4376 deg/mm = -3184.1368 rad/m -->
     <fixed name="lead_screw">
       <joint joint="gear3" coef="1"/>
       <joint joint="alpha" coef="-1"/>
-      <joint joint="finger_left" coef="3184.19"/>
-      <joint joint="finger_right" coef="3184.19"/>
+      <joint joint="finger_left" coef="3184.1368"/>
+      <joint joint="finger_right" coef="3184.1368"/>
     </fixed>
   </tendon>
 

@@ -4,7 +4,7 @@
   <worldbody>
     <body name="tile">
       <!-- contype 1 = tiles; conaffinity: movers (2), MagBot parts (4), fingers (8), objects (16). -->
-      <geom name="surface" type="box" size="0.1195 0.1195 0.005" pos="0 0 -0.005" contype="1" conaffinity="30"
+      <geom name="surface" type="box" size="0.1195 0.1195 0.025" pos="0 0 -0.025" contype="1" conaffinity="30"
             rgba="0.25 0.27 0.3 1"/>
     </body>
   </worldbody>
