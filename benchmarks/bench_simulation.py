@@ -28,7 +28,7 @@ def control_loop(sim: Simulation, targets: np.ndarray, periods_per_target: int) 
         sim.command_gripper(target)
         for _ in range(periods_per_target):
             sim.step()
-            controls.append(sim.last_controls)
+            controls.append(sim.last_controls())
     elapsed = time.perf_counter() - start
     controls = np.concatenate(controls)
     return len(controls) / elapsed, controls

@@ -1,22 +1,32 @@
 """Set-point generator between commanded targets and the movers' position controllers.
 
-Every control period it moves each channel's set-point (a gripper pose routed through IK, or a mover's own
-x, y, gamma) towards its target and returns the set-points of every physics step in the period. The rate of
-the channel's coordinates is scaled so that every mover it drives keeps within :class:`MotionLimits`; mover
-rates come from finite-difference Jacobians of the channel's map to the movers, so the limits hold through the IK.
+Every control period it moves each channel's set-point towards its target and returns the set-points of every
+physics step of the period. A channel is either a MagBot's gripper pose, in platform coordinates
+``(x, y, z_p, alpha, beta, gamma, f)`` and routed through the IK, or one mover's own ``(x, y, gamma)``. The
+channel's speed is chosen so that every mover it drives keeps within :class:`MotionLimits`: mover velocities
+come from finite-difference Jacobians of the channel's map to the movers, and the bend of that map (rotations
+move movers on arcs) caps the speed by the centripetal acceleration it causes.
+
+The planner is compiled with numba: it evaluates the map some 60 times per period per channel, and NumPy's
+per-call overhead would cost more than the physics it drives. The IK inside it is the SPEC §4 formula in
+platform coordinates; a test keeps it equal to :func:`magbot_rl.kinematics.movers_from_platform_coordinates`.
 """
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable
+import enum
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
+from magbot_rl.constants import GEOMETRY, MagBotGeometry
+
 _PROBE = 1e-6  # finite-difference step of the Jacobians, in channel coordinates
-_BRAKING_MARGIN = 0.8  # brake as if only this share of the acceleration limit were available
-_TINY = 1e-300
+_BEND_PROBE = 1e-4  # step of the second difference along the direction of motion
+_BRAKING_MARGIN = 0.8  # brake as if only this share of the available acceleration were there
+_CENTRIPETAL_SHARE = 0.5  # most of the acceleration limit that may go into following a bend
 
 
 @dataclass(frozen=True)
@@ -33,87 +43,223 @@ class MotionLimits:
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"MotionLimits.{name} must be a positive finite number, got {value}")
 
-
-MoverMap = Callable[[np.ndarray], np.ndarray]
-"""Maps channel coordinates ``(..., C, D)`` to mover set-points ``(..., C, M, 3)`` (x, y, gamma)."""
-
-Jacobians = np.ndarray
-"""Central-difference Jacobians of a mover map at the set-points: ``(C, M, 3, D)``."""
+    def as_array(self) -> np.ndarray:
+        """``(4,)`` speed, acceleration, yaw rate, yaw acceleration."""
+        return np.array([self.speed_m_s, self.accel_m_s2, self.yaw_rate_rad_s, self.yaw_accel_rad_s2])
 
 
-@functools.lru_cache(maxsize=8)
-def _probe_offsets(n_coords: int) -> np.ndarray:
-    """``(2D, D)``: +h e_d for every coordinate, then -h e_d."""
-    return np.concatenate([np.eye(n_coords), -np.eye(n_coords)]) * _PROBE
+class ChannelKind(enum.IntEnum):
+    """How a channel's coordinates map to mover set-points."""
+
+    MOVER = 0  # (x, y, gamma) of one mover, the identity
+    MAGBOT = 1  # platform coordinates of one MagBot -> its three movers through the IK
 
 
-def _jacobians_from_probes(movers: np.ndarray) -> Jacobians:
-    """Jacobians from the mover set-points at ``q + h e_d`` then ``q - h e_d``, ``(2D, C, M, 3)``.
+def ik_constants(geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:
+    """``(11,)`` geometry numbers the compiled IK uses."""
+    g = geometry
+    return np.array(
+        [
+            g.z_b12 + g.z_t12,
+            g.z_b3 + g.z_t3,
+            g.z_p_max,
+            g.k12**2,
+            g.k3**2,
+            g.x_b12 + g.x_t12,
+            g.y_b3 + g.y_t3,
+            g.n,
+            g.s1,
+            g.s2,
+            g.s3_rad_per_m,
+        ]
+    )
 
-    At the platform's top height the map is clipped, so the central difference there is half the one-sided
-    one, which still grows like the true derivative near the singular edge (linkage k3 vertical).
+
+@numba.njit(cache=True)
+def _map_point(kind: int, q: np.ndarray, sign: float, constants: np.ndarray, out: np.ndarray) -> None:
+    """Mover set-points ``out`` (M, 3) of one channel at coordinates ``q``; ``sign`` -1 for single-track.
+
+    MAGBOT is the SPEC §4 IK from platform coordinates, extended smoothly past the workspace edges where it can
+    be (reach -n sin(alpha), z_p clipped only at the top) so that differences at an edge see the true slope.
     """
-    n_coords = len(movers) // 2
-    return np.moveaxis((movers[:n_coords] - movers[n_coords:]) * (0.5 / _PROBE), 0, -1)
+    if kind == 0:
+        out[0, 0], out[0, 1], out[0, 2] = q[0], q[1], q[2]
+        return
+    c12, c3, zp_max, k12_sq, k3_sq, offset12, offset3, n, s1, s2, s3 = constants
+    x, y, z_p, alpha, beta, gamma, f = q[0], q[1], min(q[2], zp_max), q[3], q[4], q[5], q[6]
+    half12 = math.sqrt(max(k12_sq - (z_p - c12) ** 2, 0.0)) + offset12
+    d3 = offset3 + sign * math.sqrt(max(k3_sq - (z_p - c3) ** 2, 0.0))
+    reach = -n * math.sin(alpha)
+    cos, sin = math.cos(gamma), math.sin(gamma)
+    x_p, y_p = x + reach * sin, y - reach * cos
+    out[0, 0], out[0, 1], out[0, 2] = x_p - half12 * cos, y_p - half12 * sin, gamma - s1 * (alpha + beta)
+    out[1, 0], out[1, 1], out[1, 2] = x_p + half12 * cos, y_p + half12 * sin, gamma + s2 * (alpha - beta)
+    out[2, 0], out[2, 1], out[2, 2] = x_p + d3 * sin, y_p - d3 * cos, s3 * f + alpha + gamma
 
 
-def mover_jacobians(to_movers: MoverMap, q: np.ndarray) -> Jacobians:
-    """Jacobians of ``to_movers`` at the set-points ``q`` ``(C, D)``: ``(C, M, 3, D)``."""
-    return _jacobians_from_probes(to_movers(q[None] + _probe_offsets(q.shape[-1])[:, None, :]))
+@numba.njit(cache=True)
+def _local_map(kind, q, v, sign, constants, jacobian, work):
+    """Central-difference Jacobian ``jacobian`` (M, 3, D) at ``q`` and the bend along ``v``: the largest planar
+    second derivative of a mover (m per unit^2). At the clipped top height the central difference is half the
+    one-sided one, which still grows like the true slope near that singular edge (linkage k3 vertical)."""
+    n_coords = q.shape[0]
+    n_movers = jacobian.shape[0]
+    probe = q.copy()
+    plus, minus, centre = work[0], work[1], work[2]
+    for d in range(n_coords):
+        probe[d] = q[d] + _PROBE
+        _map_point(kind, probe, sign, constants, plus)
+        probe[d] = q[d] - _PROBE
+        _map_point(kind, probe, sign, constants, minus)
+        probe[d] = q[d]
+        for m in range(n_movers):
+            for k in range(3):
+                jacobian[m, k, d] = (plus[m, k] - minus[m, k]) * (0.5 / _PROBE)
+    speed = math.sqrt((v * v).sum())
+    if speed == 0.0:
+        return 0.0
+    _map_point(kind, q + v * (_BEND_PROBE / speed), sign, constants, plus)
+    _map_point(kind, q - v * (_BEND_PROBE / speed), sign, constants, minus)
+    _map_point(kind, q, sign, constants, centre)
+    bend = 0.0
+    for m in range(n_movers):
+        bx = plus[m, 0] + minus[m, 0] - 2.0 * centre[m, 0]
+        by = plus[m, 1] + minus[m, 1] - 2.0 * centre[m, 1]
+        bend = max(bend, math.sqrt(bx * bx + by * by) / _BEND_PROBE**2)
+    return bend
 
 
-def _mover_rates(jacobians: Jacobians, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Largest planar (m) and yaw (rad) mover change for a channel change ``direction`` (C, D): (C,), (C,)."""
-    rates = np.matmul(jacobians, direction[:, None, :, None])[..., 0]  # (C, M, 3)
-    planar = rates[..., 0] * rates[..., 0] + rates[..., 1] * rates[..., 1]
-    return np.sqrt(planar.max(-1)), np.abs(rates[..., 2]).max(-1)
+@numba.njit(cache=True)
+def _largest_rates(jacobian, direction):
+    """Largest planar (m) and yaw (rad) mover change for a channel change ``direction``."""
+    planar, yaw = 0.0, 0.0
+    for m in range(jacobian.shape[0]):
+        rx, ry, rg = jacobian[m, 0] @ direction, jacobian[m, 1] @ direction, jacobian[m, 2] @ direction
+        planar, yaw = max(planar, math.sqrt(rx * rx + ry * ry)), max(yaw, abs(rg))
+    return planar, yaw
 
 
-@functools.lru_cache(maxsize=8)
-def _substep_times(period_s: float, n_substeps: int) -> tuple[np.ndarray, np.ndarray]:
-    """Times of the ends of the physics steps ``(n, 1, 1)`` (s) and t^2 / (2 T) for the same steps."""
-    t = (np.arange(1, n_substeps + 1) * (period_s / n_substeps))[:, None, None]
-    return t, t * t / (2.0 * period_s)
+@numba.njit(cache=True)
+def _integrate(kind, q, v, v_next, sign, constants, period_s, lower, upper, q_sub, movers):
+    """Set-points at the end of every step under constant acceleration, kept within the bounds, and their
+    movers (start included)."""
+    n_substeps = q_sub.shape[0]
+    _map_point(kind, q, sign, constants, movers[0])
+    for step in range(n_substeps):
+        t = (step + 1) * period_s / n_substeps
+        q_sub[step] = np.minimum(np.maximum(q + v * t + (v_next - v) * (t * t / (2.0 * period_s)), lower), upper)
+        _map_point(kind, q_sub[step], sign, constants, movers[step + 1])
+
+
+@numba.njit(cache=True)
+def _plan_kernel(kind, q, v, target, signs, constants, limits, period_s, lower, upper, jacobians, bends,
+                 q_sub, v_next, movers):  # fmt: skip
+    """Compiled body of :func:`plan_period`; updates ``jacobians`` and ``bends`` to the end of the period."""
+    speed_limit, accel_limit, yaw_rate_limit, yaw_accel_limit = limits
+    work = np.empty((3,) + movers.shape[2:])
+    for c in range(q.shape[0]):
+        jacobian = jacobians[c]
+        error = target[c] - q[c]
+        distance = math.sqrt((error * error).sum())
+        direction = error / distance if distance > 0.0 else error * 0.0
+        planar, yaw = _largest_rates(jacobian, direction)  # mover motion per unit of channel distance
+        # Top speed: the mover speed limits, and the bend of the map, whose centripetal acceleration
+        # bend * s^2 may take only a share of the acceleration limit.
+        top = 1.0 / max(planar / speed_limit, yaw / yaw_rate_limit, 1e-300)
+        top = min(top, math.sqrt(_CENTRIPETAL_SHARE * accel_limit / max(bends[c], 1e-12)))
+        # What is left of the acceleration limit for speeding up and braking, at the current speed.
+        speed_now = math.sqrt((v[c] * v[c]).sum())
+        tangential = max(accel_limit - bends[c] * speed_now**2, (1.0 - _CENTRIPETAL_SHARE) * accel_limit)
+        braking = _BRAKING_MARGIN / (max(planar / tangential, yaw / yaw_accel_limit) + 1e-12)
+        # Highest end-of-period speed from which the discrete scheme still stops at the target: the distance
+        # left after this period, dist - (v + w) T / 2, must cover w^2 / (2 a) + w T / 2.
+        room = max(distance - (v[c] @ direction) * period_s / 2.0, 0.0)
+        speed = min(top, math.sqrt((braking * period_s) ** 2 + 2.0 * braking * room) - braking * period_s)
+        # The rate change must respect the acceleration limits in mover terms.
+        change = direction * speed - v[c]
+        planar_dv, yaw_dv = _largest_rates(jacobian, change)
+        excess = max(planar_dv / (tangential * period_s), yaw_dv / (yaw_accel_limit * period_s), 1.0)
+        v_next[c] = v[c] + change / excess
+        _integrate(kind, q[c], v[c], v_next[c], signs[c], constants, period_s, lower, upper, q_sub[:, c], movers[:, c])
+        bends[c] = _local_map(kind, q_sub[-1, c], v_next[c], signs[c], constants, jacobian, work)
+        # The limits above hold for the map at the start; it bends within a period, so check the end speed
+        # with the map at the end and, where it is too high, slow the period down once more.
+        planar_end, yaw_end = _largest_rates(jacobian, v_next[c])
+        overspeed = max(planar_end / speed_limit, yaw_end / yaw_rate_limit)
+        if overspeed > 1.0:
+            v_next[c] = v_next[c] / overspeed
+            _integrate(
+                kind, q[c], v[c], v_next[c], signs[c], constants, period_s, lower, upper, q_sub[:, c], movers[:, c]
+            )
+            bends[c] = _local_map(kind, q_sub[-1, c], v_next[c], signs[c], constants, jacobian, work)
+        end = q_sub[-1, c]
+        for d in range(q.shape[1]):  # a set-point resting on a bound stops there
+            if (end[d] <= lower[d] and v_next[c, d] < 0.0) or (end[d] >= upper[d] and v_next[c, d] > 0.0):
+                v_next[c, d] = 0.0
+
+
+@dataclass
+class Channels:
+    """Set-point state of C channels of one kind, carried from period to period."""
+
+    kind: ChannelKind
+    q: np.ndarray  # (C, D) set-points
+    v: np.ndarray  # (C, D) their rates (units/s)
+    target: np.ndarray  # (C, D) goals
+    single_track: np.ndarray  # (C,) bool, MAGBOT channels only
+    lower: np.ndarray  # (D,) bounds of the coordinates, never crossed
+    upper: np.ndarray  # (D,)
+    constants: np.ndarray = None  # IK geometry, see ik_constants
+    jacobians: np.ndarray | None = None  # (C, M, 3, D) at q, None until first computed
+    bends: np.ndarray | None = None  # (C,)
+
+    @property
+    def n_movers(self) -> int:
+        """Movers per channel."""
+        return 3 if self.kind == ChannelKind.MAGBOT else 1
+
+    def invalidate(self) -> None:
+        """Forget the carried linearisation after q, v or the modes changed from outside."""
+        self.jacobians = self.bends = None
 
 
 def plan_period(
-    q: np.ndarray,
-    v: np.ndarray,
-    target: np.ndarray,
-    to_movers: MoverMap,
-    limits: MotionLimits,
-    period_s: float,
-    n_substeps: int,
-    jacobians: Jacobians | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, Jacobians]:
-    """Advance C channels by one control period.
+    channels: Channels, limits: MotionLimits, period_s: float, n_substeps: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Advance all channels by one control period; updates ``channels.q`` and ``channels.v`` in place.
 
-    ``q``, ``v``, ``target``: ``(C, D)`` set-points, their rates (units/s) and goals; ``jacobians`` at ``q``
-    from the previous call (computed when omitted). Returns the set-points at the end of each physics step
-    ``(n_substeps, C, D)``, the rates at the end of the period ``(C, D)``, the mover set-points at the start
-    and after each step ``(n_substeps + 1, C, M, 3)``, and the Jacobians at the new set-point. Within a
-    period the coordinates move with constant acceleration, which is what the limits are checked against.
+    Returns the set-points at the end of each physics step ``(n_substeps, C, D)`` and the mover set-points at
+    the start and after each step ``(n_substeps + 1, C, M, 3)``. Within a period the coordinates move with
+    constant acceleration.
     """
-    if jacobians is None:
-        jacobians = mover_jacobians(to_movers, q)
-    error = target - q
-    distance = np.sqrt((error * error).sum(-1))
-    planar, yaw = _mover_rates(jacobians, error / np.maximum(distance, _TINY)[:, None])  # per unit distance
-    seconds_per_unit = np.maximum(planar / limits.speed_m_s, yaw / limits.yaw_rate_rad_s) + _TINY
-    braking = _BRAKING_MARGIN / (np.maximum(planar / limits.accel_m_s2, yaw / limits.yaw_accel_rad_s2) + 1e-12)
-    direction = error / np.maximum(distance, _TINY)[:, None]
-    # Highest end-of-period speed from which the discrete scheme still stops at the target: the distance left
-    # after this period, dist - (v + w) T / 2, must cover w^2 / (2 a) + w T / 2.
-    closing = (v * direction).sum(-1)
-    room = np.maximum(distance - closing * (period_s / 2), 0.0)
-    stop_speed = np.sqrt((braking * period_s) ** 2 + 2.0 * braking * room) - braking * period_s
-    speed = np.minimum(1.0 / seconds_per_unit, stop_speed)
-    change = direction * speed[:, None] - v
-    planar_dv, yaw_dv = _mover_rates(jacobians, change)
-    excess = np.maximum(planar_dv / (limits.accel_m_s2 * period_s), yaw_dv / (limits.yaw_accel_rad_s2 * period_s))
-    v_next = v + change / np.maximum(excess, 1.0)[:, None]
-    t, half_t_squared = _substep_times(period_s, n_substeps)
-    q_sub = q + v * t + (v_next - v) * half_t_squared
-    probes = q_sub[-1] + _probe_offsets(q.shape[-1])[:, None, :]
-    movers = to_movers(np.concatenate([q[None], q_sub, probes], axis=0))
-    return q_sub, v_next, movers[: n_substeps + 1], _jacobians_from_probes(movers[n_substeps + 1 :])
+    c, n_coords, m = channels.q.shape[0], channels.q.shape[1], channels.n_movers
+    constants = channels.constants if channels.constants is not None else ik_constants()
+    signs = np.where(channels.single_track, -1.0, 1.0).astype(float).reshape(c)
+    if channels.jacobians is None:
+        channels.jacobians, channels.bends = np.empty((c, m, 3, n_coords)), np.empty(c)
+        work = np.empty((3, m, 3))
+        for i in range(c):
+            channels.bends[i] = _local_map(
+                int(channels.kind), channels.q[i], channels.v[i], signs[i], constants, channels.jacobians[i], work
+            )
+    q_sub = np.empty((n_substeps, c, n_coords))
+    movers = np.empty((n_substeps + 1, c, m, 3))
+    v_next = np.empty_like(channels.v)
+    _plan_kernel(
+        int(channels.kind), channels.q, channels.v, channels.target, signs, constants, limits.as_array(),
+        period_s, channels.lower, channels.upper, channels.jacobians, channels.bends, q_sub, v_next, movers,
+    )  # fmt: skip
+    channels.q, channels.v = q_sub[-1].copy(), v_next
+    return q_sub, movers
+
+
+def map_points(kind: ChannelKind, coords: np.ndarray, single_track: np.ndarray | bool = False,
+               geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:  # fmt: skip
+    """The compiled channel map on a batch ``(N, D) -> (N, M, 3)`` (for tests and diagnostics)."""
+    coords = np.ascontiguousarray(coords, dtype=float)
+    signs = np.broadcast_to(np.where(single_track, -1.0, 1.0), coords.shape[:1])
+    out = np.empty((len(coords), 3 if kind == ChannelKind.MAGBOT else 1, 3))
+    constants = ik_constants(geometry)
+    for i in range(len(coords)):
+        _map_point(int(kind), coords[i], float(signs[i]), constants, out[i])
+    return out

@@ -7,6 +7,7 @@ A gripper pose is ``(x, y, z, alpha, beta, gamma, finger_opening)`` in metres an
 from __future__ import annotations
 
 import enum
+import functools
 
 import numpy as np
 
@@ -40,10 +41,10 @@ def platform_height(pose: np.ndarray, z_m: float = MOVER.z_m, geometry: MagBotGe
 
 
 def _distances(z_p: np.ndarray, sign: np.ndarray | float, g: MagBotGeometry) -> tuple[np.ndarray, np.ndarray]:
-    """d12 and d3 (m) for platform heights already inside [z_p_min, z_p_max]."""
-    d12 = 2.0 * (np.sqrt(g.k12**2 - (z_p - g.z_b12 - g.z_t12) ** 2) + g.x_b12 + g.x_t12)
-    d3 = g.y_b3 + g.y_t3 + sign * np.sqrt(np.maximum(g.k3**2 - (z_p - g.z_b3 - g.z_t3) ** 2, 0.0))
-    return d12, d3
+    """d12 / 2 and d3 (m) for platform heights ``(...)`` not above z_p_max (SPEC §4, correction 1)."""
+    rise = z_p[..., None] - (g.z_b12 + g.z_t12, g.z_b3 + g.z_t3)
+    lean = np.sqrt(np.maximum((g.k12**2, g.k3**2) - rise * rise, 0.0))
+    return lean[..., 0] + (g.x_b12 + g.x_t12), (g.y_b3 + g.y_t3) + sign * lean[..., 1]
 
 
 def mover_distances(
@@ -56,46 +57,81 @@ def mover_distances(
     g = geometry
     z_p = np.asarray(z_p, dtype=float)
     valid = (z_p >= g.z_p_min - HEIGHT_TOLERANCE_M) & (z_p <= g.z_p_max + HEIGHT_TOLERANCE_M)
-    d12, d3 = _distances(np.clip(z_p, g.z_p_min, g.z_p_max), np.where(single_track, -1.0, 1.0), g)
-    return np.where(valid, d12, np.nan), np.where(valid, d3, np.nan)
+    half12, d3 = _distances(np.clip(z_p, g.z_p_min, g.z_p_max), np.where(single_track, -1.0, 1.0), g)
+    return np.where(valid, 2.0 * half12, np.nan), np.where(valid, d3, np.nan)
 
 
 def _movers_from_platform(
-    pose: np.ndarray, z_p: np.ndarray, single_track: np.ndarray | bool, z_m: float, geometry: MagBotGeometry
-) -> np.ndarray:
-    """IK for platform heights already inside their range: ``(..., 7)``, ``(...)`` -> ``(..., 3, 3)``."""
-    g = geometry
-    alpha, beta, gamma = pose[..., 3], pose[..., 4], pose[..., 5]
-    sign = -1.0 if single_track is True else 1.0 if single_track is False else np.where(single_track, -1.0, 1.0)
-    d12, d3 = _distances(z_p, sign, g)
-    half12 = 0.5 * d12
-    reach = g.n * np.abs(np.sin(alpha))
-    cos, sin = np.cos(gamma), np.sin(gamma)
-    x_p = pose[..., 0] + reach * sin
-    y_p = pose[..., 1] - reach * cos
-    movers = np.empty(pose.shape[:-1] + (3, 3))
-    movers[..., 0, 0] = x_p - half12 * cos
-    movers[..., 0, 1] = y_p - half12 * sin
-    movers[..., 0, 2] = gamma - g.s1 * (alpha + beta)
-    movers[..., 1, 0] = x_p + half12 * cos
-    movers[..., 1, 1] = y_p + half12 * sin
-    movers[..., 1, 2] = gamma + g.s2 * (alpha - beta)
-    movers[..., 2, 0] = x_p + d3 * sin
-    movers[..., 2, 1] = y_p - d3 * cos
-    movers[..., 2, 2] = g.s3_rad_per_m * pose[..., 6] + alpha + gamma
-    return movers
-
-
-def inverse_kinematics_unchecked(
     pose: np.ndarray,
+    z_p: np.ndarray,
+    single_track: np.ndarray | bool,
+    z_m: float,
+    geometry: MagBotGeometry,
+    reach: np.ndarray | None = None,
+) -> np.ndarray:
+    """IK for platform heights already inside their range: ``(..., 7)``, ``(...)`` -> ``(..., 3, 3)``.
+
+    ``reach`` is the horizontal offset of the gripper point from the platform, n |sin(alpha)| by default.
+    """
+    g = geometry
+    sign = -1.0 if single_track is True else 1.0 if single_track is False else np.where(single_track, -1.0, 1.0)
+    half12, d3 = _distances(z_p, sign, g)
+    if reach is None:
+        reach = g.n * np.abs(np.sin(pose[..., 3]))
+    gamma = pose[..., 5]
+    cos, sin = np.cos(gamma)[..., None], np.sin(gamma)[..., None]
+    # Mover k sits at platform + along_k (cos, sin) + out_k (sin, -cos); the gripper is `reach` further out.
+    along = half12[..., None] * (-1.0, 1.0, 0.0)
+    out = reach[..., None] + d3[..., None] * (0.0, 0.0, 1.0)
+    x = pose[..., 0, None] + out * sin + along * cos
+    y = pose[..., 1, None] - out * cos + along * sin
+    yaw = pose[..., 3:7] @ _yaw_matrix(g)
+    return np.stack([x, y, yaw], axis=-1)
+
+
+@functools.lru_cache(maxsize=4)
+def _yaw_matrix(g: MagBotGeometry) -> np.ndarray:
+    """``(4, 3)``: mover yaws = (alpha, beta, gamma, f) @ this (SPEC §4)."""
+    return np.array([[-g.s1, g.s2, 1.0], [-g.s1, -g.s2, 0.0], [1.0, 1.0, 1.0], [0.0, 0.0, g.s3_rad_per_m]])
+
+
+def to_platform_coordinates(
+    pose: np.ndarray, z_m: float = MOVER.z_m, geometry: MagBotGeometry = GEOMETRY
+) -> np.ndarray:
+    """Gripper poses with z replaced by the platform height z_p: ``(..., 7) -> (..., 7)``.
+
+    The set-point generator interpolates in these coordinates: z_p's range is an interval, so a straight line
+    between two valid poses keeps the platform height valid (z itself would not, through cos(alpha)).
+    """
+    coords = np.array(pose, dtype=float)
+    coords[..., 2] = platform_height(pose, z_m, geometry)
+    return coords
+
+
+def from_platform_coordinates(
+    coords: np.ndarray, z_m: float = MOVER.z_m, geometry: MagBotGeometry = GEOMETRY
+) -> np.ndarray:
+    """Inverse of :func:`to_platform_coordinates`: ``(..., 7) -> (..., 7)``."""
+    pose = np.array(coords, dtype=float)
+    pose[..., 2] = coords[..., 2] + geometry.n * np.cos(coords[..., 3]) + z_m
+    return pose
+
+
+def movers_from_platform_coordinates(
+    coords: np.ndarray,
     z_m: float = MOVER.z_m,
     single_track: np.ndarray | bool = False,
     geometry: MagBotGeometry = GEOMETRY,
 ) -> np.ndarray:
-    """:func:`inverse_kinematics` without input checks, platform height clipped into range; for inner loops."""
-    z_p = pose[..., 2] - geometry.n * np.cos(pose[..., 3]) - z_m
-    z_p = np.minimum(np.maximum(z_p, geometry.z_p_min), geometry.z_p_max)
-    return _movers_from_platform(pose, z_p, single_track, z_m, geometry)
+    """IK from platform coordinates without input checks: ``(..., 7) -> (..., 3, 3)``.
+
+    Equal to :func:`inverse_kinematics` on the workspace and extended smoothly past its edges where it can be,
+    so that finite differences at an edge see the true slope: the reach is -n sin(alpha) (= n |sin(alpha)| for
+    alpha in [-pi, 0]) and z_p is clipped only at the top, where linkage k3 cannot reach further.
+    """
+    z_p = np.minimum(coords[..., 2], geometry.z_p_max)
+    reach = -geometry.n * np.sin(coords[..., 3])
+    return _movers_from_platform(coords, z_p, single_track, z_m, geometry, reach)
 
 
 def inverse_kinematics(

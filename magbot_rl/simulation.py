@@ -14,7 +14,7 @@ import numpy as np
 from mujoco import rollout
 
 from magbot_rl.constants import GEOMETRY
-from magbot_rl.control import MotionLimits, plan_period
+from magbot_rl.control import ChannelKind, Channels, MotionLimits, ik_constants, plan_period
 from magbot_rl.kinematics import (
     MOVER_FIELDS,
     POSE_FIELDS,
@@ -22,14 +22,33 @@ from magbot_rl.kinematics import (
     describe_limits,
     forward_kinematics,
     inverse_kinematics,
-    inverse_kinematics_unchecked,
+    from_platform_coordinates,
     require_finite,
     sample_reachable_poses,
+    to_platform_coordinates,
 )
 from magbot_rl.scene import MOVER_JOINTS, SceneConfig, build_model, magbot_joint_positions
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _SETTLED_DISTANCE = 1e-9  # set-point distance (channel units) at which a mode switch's raise phase is done
+# Pose set-points in platform coordinates (x, y, z_p, alpha, beta, gamma, f) never leave these ranges.
+_PLATFORM_LOWER = np.array([-np.inf, -np.inf, GEOMETRY.z_p_min, GEOMETRY.alpha_min_rad, -np.inf, -np.inf, 0.0])
+_PLATFORM_UPPER = np.array([np.inf, np.inf, GEOMETRY.z_p_max, 0.0, np.inf, np.inf, GEOMETRY.finger_opening_max_m])
+_UNBOUNDED = np.full(3, np.inf)
+
+
+def _magbot_channel(coords: np.ndarray, single_track: bool) -> Channels:
+    return Channels(
+        ChannelKind.MAGBOT, coords[None].copy(), np.zeros((1, 7)), coords[None].copy(), np.array([single_track]),
+        _PLATFORM_LOWER, _PLATFORM_UPPER, ik_constants(GEOMETRY),
+    )  # fmt: skip
+
+
+def _mover_channel(start: np.ndarray) -> Channels:
+    return Channels(
+        ChannelKind.MOVER, start[None].copy(), np.zeros((1, 3)), start[None].copy(), np.array([False]),
+        -_UNBOUNDED, _UNBOUNDED, ik_constants(GEOMETRY),
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -231,15 +250,15 @@ class Simulation:
                 qpos[adr : adr + width] = values
         for adr, cube in zip(self._index.cube_qpos, self.scene.cubes):
             qpos[adr : adr + 7] = [*cube.position_m, *cube.quat]
-        # Set-point state. Pose channels: one per MagBot (rows of _pose_*); mover channels: every mover.
-        self._pose_q, self._pose_v, self._pose_target = poses.copy(), np.zeros_like(poses), poses.copy()
-        self._single_track = np.array(modes, dtype=bool)
+        # Set-point state: one channel per MagBot (gripper pose in platform coordinates, z -> z_p) and one per
+        # mover (its own x, y, gamma). A MagBot's mover channels follow its plan unless it takes raw commands.
+        coords = to_platform_coordinates(poses, self.scene.z_m)
+        self._magbot_channels = [_magbot_channel(c, bool(mode)) for c, mode in zip(coords, modes)]
+        self._mover_channels = [_mover_channel(start) for start in movers]
         self._raw = np.zeros(len(poses), dtype=bool)  # MagBots driven by raw mover commands
         self._pending: list[tuple[np.ndarray, bool] | None] = [None] * len(poses)  # mode switches under way
         self._mover_q = movers.copy()
-        self._mover_v = np.zeros_like(movers)
-        self._mover_target = movers.copy()
-        self._update_channels()
+        self._last_plan = np.repeat(movers[None], self.steps_per_period + 1, axis=0)
         self._hold_controls()
         mujoco.mj_forward(self.model, self.data)
         self.last_collisions = Collisions()
@@ -251,17 +270,6 @@ class Simulation:
             ctrl[act[:, 2]] = self.scene.z_m  # flight altitude and level movers never change
             ctrl[act[:, 3]] = ctrl[act[:, 4]] = 0.0
 
-    def _update_channels(self) -> None:
-        """Recompute which MagBots run on poses and which movers on raw targets, after a mode change."""
-        self._posed = np.flatnonzero(~self._raw)
-        self._raw_movers = np.ones(self.scene.n_movers, dtype=bool)
-        for b in self._posed:
-            self._raw_movers[3 * b : 3 * b + 3] = False
-        self._posed_movers = np.flatnonzero(~self._raw_movers)
-        modes, z_m = self._single_track[self._posed], self.scene.z_m
-        self._pose_map = lambda q: inverse_kinematics_unchecked(q, z_m, modes)
-        self._pose_jacobians = None  # Jacobians of the IK at the pose set-points, carried between periods
-
     def command_gripper(self, pose: np.ndarray, single_track: bool | None = None, magbot: int = 0) -> None:
         """Send MagBot ``magbot``'s gripper towards ``pose`` (7,) through the IK, in mode ``single_track``.
 
@@ -272,22 +280,25 @@ class Simulation:
         pose = require_finite(pose, "pose", POSE_FIELDS).reshape(7)
         if self._raw[magbot]:
             self._resume_pose_control(magbot)
-        current = bool(self._single_track[magbot])
+        channel = self._magbot_channels[magbot]
+        current = bool(channel.single_track[0])
         mode = current if single_track is None else bool(single_track)
         flags = int(check_workspace(pose, mode, self.scene.layout, self.scene.z_m))
         if flags:
             raise ValueError(f"gripper pose {pose.tolist()} is unreachable: it breaks {describe_limits(flags)}")
+        coords = to_platform_coordinates(pose, self.scene.z_m)
         if mode == current:
-            self._pose_target[magbot], self._pending[magbot] = pose, None
+            channel.target[0], self._pending[magbot] = coords, None
             return
-        raised = self._pose_q[magbot].copy()
-        raised[2] = GEOMETRY.z_p_max + self.scene.z_m + GEOMETRY.n * np.cos(raised[3])
-        flags = int(check_workspace(raised, current, self.scene.layout, self.scene.z_m))
+        raised = channel.q[0].copy()
+        raised[2] = GEOMETRY.z_p_max
+        raised_pose = from_platform_coordinates(raised, self.scene.z_m)
+        flags = int(check_workspace(raised_pose, current, self.scene.layout, self.scene.z_m))
         if flags:
             raise ValueError(
-                f"cannot switch mode here: the raised pose {raised.tolist()} breaks {describe_limits(flags)}"
+                f"cannot switch mode here: the raised pose {raised_pose.tolist()} breaks {describe_limits(flags)}"
             )
-        self._pose_target[magbot], self._pending[magbot] = raised, (pose, mode)
+        channel.target[0], self._pending[magbot] = raised, (coords, mode)
 
     def command_movers(self, targets: np.ndarray, movers: list[int] | None = None) -> None:
         """Send movers to raw (x, y, gamma) targets ``(k, 3)``; ``movers`` lists their indices (default: all).
@@ -299,67 +310,51 @@ class Simulation:
         indices = list(range(self.scene.n_movers)) if movers is None else [int(k) for k in movers]
         if len(indices) != len(targets) or not all(0 <= k < self.scene.n_movers for k in indices):
             raise ValueError(f"need one target per mover index in [0, {self.scene.n_movers}), got {indices}")
-        switched = {k // 3 for k in indices if k < 3 * len(self._raw)} - set(np.flatnonzero(self._raw).tolist())
-        for b in switched:
-            self._raw[b], self._pending[b] = True, None
-        if switched:
-            self._update_channels()
-        self._mover_target[indices] = targets
+        for k, target in zip(indices, targets):
+            if k < 3 * len(self._raw):
+                self._raw[k // 3], self._pending[k // 3] = True, None
+            self._mover_channels[k].target[0] = target
 
     def _resume_pose_control(self, magbot: int) -> None:
-        rows = slice(3 * magbot, 3 * magbot + 3)
-        movers, z_m = self._mover_q[rows], self.scene.z_m
+        rows = range(3 * magbot, 3 * magbot + 3)
+        movers = np.stack([self._mover_channels[k].q[0] for k in rows])
+        rates = np.stack([self._mover_channels[k].v[0] for k in rows])
+        channel, z_m = self._magbot_channels[magbot], self.scene.z_m
         try:
-            pose, single_track = forward_kinematics(movers, z_m, self._pose_q[magbot, 5])
+            pose, single_track = forward_kinematics(movers, z_m, channel.q[0, 5])  # gamma on the same turn
         except ValueError as error:
             raise ValueError(f"MagBot {magbot}'s movers are not where its linkage can be: {error}") from None
-        ahead, _ = forward_kinematics(movers + 1e-6 * self._mover_v[rows], z_m, pose[5])
-        self._pose_q[magbot], self._pose_target[magbot] = pose, pose
-        self._pose_v[magbot] = (ahead - pose) / 1e-6
-        self._single_track[magbot], self._raw[magbot], self._pending[magbot] = bool(single_track), False, None
-        self._update_channels()
+        ahead, _ = forward_kinematics(movers + 1e-6 * rates, z_m, pose[5])
+        coords = to_platform_coordinates(pose, z_m)
+        self._magbot_channels[magbot] = _magbot_channel(coords, bool(single_track))
+        self._magbot_channels[magbot].v[0] = (to_platform_coordinates(ahead, z_m) - coords) / 1e-6
+        self._raw[magbot], self._pending[magbot] = False, None
 
     # ------------------------------------------------------------------ stepping
     def _plan(self) -> np.ndarray:
         """Mover set-points for this period, start and every step: ``(steps + 1, n_movers, 3)``."""
         steps, period, dt = self.steps_per_period, self.control_period_s, self.model.opt.timestep
         plan = np.empty((steps + 1, self.scene.n_movers, 3))
-        for b, pending in enumerate(self._pending):
-            if pending is not None and np.linalg.norm(self._pose_target[b] - self._pose_q[b]) < _SETTLED_DISTANCE:
+        raw_movers = np.ones(self.scene.n_movers, dtype=bool)
+        for b, channel in enumerate(self._magbot_channels):
+            if self._raw[b]:
+                continue
+            pending = self._pending[b]
+            if pending is not None and np.linalg.norm(channel.target[0] - channel.q[0]) < _SETTLED_DISTANCE:
                 # At the top height both modes give the same movers: flip and head for the final pose.
-                self._pose_target[b], self._single_track[b] = pending
-                self._pending[b] = None
-                self._update_channels()
-        posed = self._posed
-        if len(posed):
-            q_sub, rate, movers, self._pose_jacobians = plan_period(
-                self._pose_q[posed],
-                self._pose_v[posed],
-                self._pose_target[posed],
-                self._pose_map,
-                self.limits,
-                period,
-                steps,
-                self._pose_jacobians,
-            )
-            self._pose_q[posed], self._pose_v[posed] = q_sub[-1], rate
-            plan[:, self._posed_movers] = movers.reshape(steps + 1, -1, 3)
-            self._mover_v[self._posed_movers] = (plan[-1, self._posed_movers] - plan[-2, self._posed_movers]) / dt
-        raw = self._raw_movers
-        if raw.any():
-            _, rate, movers, _ = plan_period(
-                self._mover_q[raw],
-                self._mover_v[raw],
-                self._mover_target[raw],
-                lambda q: q[..., None, :],
-                self.limits,
-                period,
-                steps,
-            )
-            plan[:, raw] = movers[:, :, 0]
-            self._mover_v[raw] = rate
+                (channel.target[0], channel.single_track[0]), self._pending[b] = pending, None
+                channel.invalidate()
+            _, movers = plan_period(channel, self.limits, period, steps)
+            plan[:, 3 * b : 3 * b + 3] = movers[:, 0]
+            raw_movers[3 * b : 3 * b + 3] = False
+        for k, channel in enumerate(self._mover_channels):
+            if raw_movers[k]:
+                plan[:, k] = plan_period(channel, self.limits, period, steps)[1][:, 0, 0]
+            else:  # follow the MagBot's plan, so that raw commands can take over smoothly
+                channel.q[0], channel.target[0] = plan[-1, k], plan[-1, k]
+                channel.v[0] = (plan[-1, k] - plan[-2, k]) / dt
         self._mover_q = plan[-1].copy()
-        self._mover_target[self._posed_movers] = self._mover_q[self._posed_movers]
+        self._last_plan = plan
         return plan
 
     def _fill_controls(self, plan: np.ndarray) -> None:
@@ -435,7 +430,11 @@ class Simulation:
         """
         return self.data.qfrc_actuator[self._index.mover_dof].copy()
 
-    @property
+    def last_mover_setpoints(self) -> np.ndarray:
+        """Mover (x, y, gamma) set-points of the last period, at its start and after every physics step
+        ``(steps + 1, n_movers, 3)``."""
+        return self._last_plan.copy()
+
     def last_controls(self) -> np.ndarray:
         """Actuator controls applied in each physics step of the last control period ``(steps, nu)``."""
         return self._ctrl[0].copy()
@@ -446,11 +445,11 @@ class Simulation:
 
     def gripper_setpoint(self, magbot: int = 0) -> np.ndarray:
         """Current set-point pose ``(7,)`` of a MagBot's gripper."""
-        return self._pose_q[magbot].copy()
+        return from_platform_coordinates(self._magbot_channels[magbot].q[0], self.scene.z_m)
 
     def single_track(self, magbot: int = 0) -> bool:
         """The controller's current mode for a MagBot (True = single-track)."""
-        return bool(self._single_track[magbot])
+        return bool(self._magbot_channels[magbot].single_track[0])
 
     def switching_mode(self, magbot: int = 0) -> bool:
         """Whether a mode switch is still under way."""
@@ -469,7 +468,7 @@ class Simulation:
         """
         site = self._index.gripper_site[magbot]
         platform_x = self.data.xmat[self._index.platform_body[magbot]].reshape(3, 3)[:, 0]
-        setpoint = self._pose_q[magbot]
+        setpoint = self._magbot_channels[magbot].q[0]
         gamma = _nearest_turn(float(np.arctan2(platform_x[1], platform_x[0])), setpoint[5])
         alpha, beta = _rotation_angles(self.data.site_xmat[site].reshape(3, 3), gamma)
         return np.array(

@@ -137,8 +137,8 @@
     <fixed name="lead_screw">
       <joint joint="gear3" coef="1"/>
       <joint joint="alpha" coef="-1"/>
-      <joint joint="finger_left" coef="3184.1368"/>
-      <joint joint="finger_right" coef="3184.1368"/>
+      <joint joint="finger_left" coef="3184.136799436"/>
+      <joint joint="finger_right" coef="3184.136799436"/>
     </fixed>
   </tendon>
 
