@@ -102,10 +102,11 @@ def _local_map(kind, q, v, sign, constants, jacobian, work):
     """Central-difference Jacobian ``jacobian`` (M, 3, D) at ``q`` and the bend along ``v``: the largest planar
     second derivative of a mover (m per unit^2). At the clipped top height the central difference is half the
     one-sided one, which still grows like the true slope near that singular edge (linkage k3 vertical)."""
-    n_coords = q.shape[0]
-    n_movers = jacobian.shape[0]
-    probe = q.copy()
+    n_coords, n_movers = q.shape[0], jacobian.shape[0]
+    probe = work[3, 0, :n_coords]
     plus, minus, centre = work[0], work[1], work[2]
+    for d in range(n_coords):
+        probe[d] = q[d]
     for d in range(n_coords):
         probe[d] = q[d] + _PROBE
         _map_point(kind, probe, sign, constants, plus)
@@ -115,11 +116,18 @@ def _local_map(kind, q, v, sign, constants, jacobian, work):
         for m in range(n_movers):
             for k in range(3):
                 jacobian[m, k, d] = (plus[m, k] - minus[m, k]) * (0.5 / _PROBE)
-    speed = math.sqrt((v * v).sum())
+    speed = 0.0
+    for d in range(n_coords):
+        speed += v[d] * v[d]
     if speed == 0.0:
         return 0.0
-    _map_point(kind, q + v * (_BEND_PROBE / speed), sign, constants, plus)
-    _map_point(kind, q - v * (_BEND_PROBE / speed), sign, constants, minus)
+    step = _BEND_PROBE / math.sqrt(speed)
+    for d in range(n_coords):
+        probe[d] = q[d] + v[d] * step
+    _map_point(kind, probe, sign, constants, plus)
+    for d in range(n_coords):
+        probe[d] = q[d] - v[d] * step
+    _map_point(kind, probe, sign, constants, minus)
     _map_point(kind, q, sign, constants, centre)
     bend = 0.0
     for m in range(n_movers):
@@ -134,7 +142,11 @@ def _largest_rates(jacobian, direction):
     """Largest planar (m) and yaw (rad) mover change for a channel change ``direction``."""
     planar, yaw = 0.0, 0.0
     for m in range(jacobian.shape[0]):
-        rx, ry, rg = jacobian[m, 0] @ direction, jacobian[m, 1] @ direction, jacobian[m, 2] @ direction
+        rx, ry, rg = 0.0, 0.0, 0.0
+        for d in range(direction.shape[0]):
+            rx += jacobian[m, 0, d] * direction[d]
+            ry += jacobian[m, 1, d] * direction[d]
+            rg += jacobian[m, 2, d] * direction[d]
         planar, yaw = max(planar, math.sqrt(rx * rx + ry * ry)), max(yaw, abs(rg))
     return planar, yaw
 
@@ -147,7 +159,10 @@ def _integrate(kind, q, v, v_next, sign, constants, period_s, lower, upper, q_su
     _map_point(kind, q, sign, constants, movers[0])
     for step in range(n_substeps):
         t = (step + 1) * period_s / n_substeps
-        q_sub[step] = np.minimum(np.maximum(q + v * t + (v_next - v) * (t * t / (2.0 * period_s)), lower), upper)
+        half_t_squared = t * t / (2.0 * period_s)
+        for d in range(q.shape[0]):
+            value = q[d] + v[d] * t + (v_next[d] - v[d]) * half_t_squared
+            q_sub[step, d] = min(max(value, lower[d]), upper[d])
         _map_point(kind, q_sub[step], sign, constants, movers[step + 1])
 
 
@@ -155,46 +170,53 @@ def _integrate(kind, q, v, v_next, sign, constants, period_s, lower, upper, q_su
 def _plan_kernel(kind, q, v, target, signs, constants, limits, period_s, lower, upper, jacobians, bends,
                  q_sub, v_next, movers):  # fmt: skip
     """Compiled body of :func:`plan_period`; updates ``jacobians`` and ``bends`` to the end of the period."""
-    speed_limit, accel_limit, yaw_rate_limit, yaw_accel_limit = limits
-    work = np.empty((3,) + movers.shape[2:])
+    speed_limit, accel_limit, yaw_rate_limit, yaw_accel_limit = limits[0], limits[1], limits[2], limits[3]
+    n_coords = q.shape[1]
+    work = np.empty((4, max(movers.shape[2], 3), max(n_coords, 3)))
+    direction, change = np.empty(n_coords), np.empty(n_coords)
     for c in range(q.shape[0]):
         jacobian = jacobians[c]
-        error = target[c] - q[c]
-        distance = math.sqrt((error * error).sum())
-        direction = error / distance if distance > 0.0 else error * 0.0
+        distance, speed_now, closing = 0.0, 0.0, 0.0
+        for d in range(n_coords):
+            distance += (target[c, d] - q[c, d]) ** 2
+            speed_now += v[c, d] ** 2
+        distance, speed_now = math.sqrt(distance), math.sqrt(speed_now)
+        for d in range(n_coords):
+            direction[d] = (target[c, d] - q[c, d]) / distance if distance > 0.0 else 0.0
+            closing += v[c, d] * direction[d]
         planar, yaw = _largest_rates(jacobian, direction)  # mover motion per unit of channel distance
         # Top speed: the mover speed limits, and the bend of the map, whose centripetal acceleration
         # bend * s^2 may take only a share of the acceleration limit.
         top = 1.0 / max(planar / speed_limit, yaw / yaw_rate_limit, 1e-300)
         top = min(top, math.sqrt(_CENTRIPETAL_SHARE * accel_limit / max(bends[c], 1e-12)))
         # What is left of the acceleration limit for speeding up and braking, at the current speed.
-        speed_now = math.sqrt((v[c] * v[c]).sum())
         tangential = max(accel_limit - bends[c] * speed_now**2, (1.0 - _CENTRIPETAL_SHARE) * accel_limit)
         braking = _BRAKING_MARGIN / (max(planar / tangential, yaw / yaw_accel_limit) + 1e-12)
         # Highest end-of-period speed from which the discrete scheme still stops at the target: the distance
         # left after this period, dist - (v + w) T / 2, must cover w^2 / (2 a) + w T / 2.
-        room = max(distance - (v[c] @ direction) * period_s / 2.0, 0.0)
+        room = max(distance - closing * period_s / 2.0, 0.0)
         speed = min(top, math.sqrt((braking * period_s) ** 2 + 2.0 * braking * room) - braking * period_s)
         # The rate change must respect the acceleration limits in mover terms.
-        change = direction * speed - v[c]
+        for d in range(n_coords):
+            change[d] = direction[d] * speed - v[c, d]
         planar_dv, yaw_dv = _largest_rates(jacobian, change)
         excess = max(planar_dv / (tangential * period_s), yaw_dv / (yaw_accel_limit * period_s), 1.0)
-        v_next[c] = v[c] + change / excess
-        _integrate(kind, q[c], v[c], v_next[c], signs[c], constants, period_s, lower, upper, q_sub[:, c], movers[:, c])
-        bends[c] = _local_map(kind, q_sub[-1, c], v_next[c], signs[c], constants, jacobian, work)
-        # The limits above hold for the map at the start; it bends within a period, so check the end speed
-        # with the map at the end and, where it is too high, slow the period down once more.
-        planar_end, yaw_end = _largest_rates(jacobian, v_next[c])
-        overspeed = max(planar_end / speed_limit, yaw_end / yaw_rate_limit)
-        if overspeed > 1.0:
-            v_next[c] = v_next[c] / overspeed
-            _integrate(
-                kind, q[c], v[c], v_next[c], signs[c], constants, period_s, lower, upper, q_sub[:, c], movers[:, c]
-            )
+        for d in range(n_coords):
+            v_next[c, d] = v[c, d] + change[d] / excess
+        for attempt in range(2):
+            _integrate(kind, q[c], v[c], v_next[c], signs[c], constants, period_s, lower, upper, q_sub[:, c], movers[:, c])
             bends[c] = _local_map(kind, q_sub[-1, c], v_next[c], signs[c], constants, jacobian, work)
-        end = q_sub[-1, c]
-        for d in range(q.shape[1]):  # a set-point resting on a bound stops there
-            if (end[d] <= lower[d] and v_next[c, d] < 0.0) or (end[d] >= upper[d] and v_next[c, d] > 0.0):
+            # The limits above hold for the map at the start; it bends within a period, so check the end
+            # speed with the map at the end and, where it is too high, slow the period down once more.
+            planar_end, yaw_end = _largest_rates(jacobian, v_next[c])
+            overspeed = max(planar_end / speed_limit, yaw_end / yaw_rate_limit)
+            if overspeed <= 1.0 or attempt == 1:
+                break
+            for d in range(n_coords):
+                v_next[c, d] /= overspeed
+        for d in range(n_coords):  # a set-point resting on a bound stops there
+            end = q_sub[-1, c, d]
+            if (end <= lower[d] and v_next[c, d] < 0.0) or (end >= upper[d] and v_next[c, d] > 0.0):
                 v_next[c, d] = 0.0
 
 
@@ -237,7 +259,7 @@ def plan_period(
     signs = np.where(channels.single_track, -1.0, 1.0).astype(float).reshape(c)
     if channels.jacobians is None:
         channels.jacobians, channels.bends = np.empty((c, m, 3, n_coords)), np.empty(c)
-        work = np.empty((3, m, 3))
+        work = np.empty((4, max(m, 3), max(n_coords, 3)))
         for i in range(c):
             channels.bends[i] = _local_map(
                 int(channels.kind), channels.q[i], channels.v[i], signs[i], constants, channels.jacobians[i], work
