@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -204,7 +204,9 @@ def _plan_kernel(kind, q, v, target, signs, constants, limits, period_s, lower, 
         for d in range(n_coords):
             v_next[c, d] = v[c, d] + change[d] / excess
         for attempt in range(2):
-            _integrate(kind, q[c], v[c], v_next[c], signs[c], constants, period_s, lower, upper, q_sub[:, c], movers[:, c])
+            _integrate(
+                kind, q[c], v[c], v_next[c], signs[c], constants, period_s, lower, upper, q_sub[:, c], movers[:, c]
+            )
             bends[c] = _local_map(kind, q_sub[-1, c], v_next[c], signs[c], constants, jacobian, work)
             # The limits above hold for the map at the start; it bends within a period, so check the end
             # speed with the map at the end and, where it is too high, slow the period down once more.
@@ -231,7 +233,7 @@ class Channels:
     single_track: np.ndarray  # (C,) bool, MAGBOT channels only
     lower: np.ndarray  # (D,) bounds of the coordinates, never crossed
     upper: np.ndarray  # (D,)
-    constants: np.ndarray = None  # IK geometry, see ik_constants
+    constants: np.ndarray = field(default_factory=ik_constants)  # IK geometry numbers
     jacobians: np.ndarray | None = None  # (C, M, 3, D) at q, None until first computed
     bends: np.ndarray | None = None  # (C,)
 
@@ -255,7 +257,7 @@ def plan_period(
     constant acceleration.
     """
     c, n_coords, m = channels.q.shape[0], channels.q.shape[1], channels.n_movers
-    constants = channels.constants if channels.constants is not None else ik_constants()
+    constants = channels.constants
     signs = np.where(channels.single_track, -1.0, 1.0).astype(float).reshape(c)
     if channels.jacobians is None:
         channels.jacobians, channels.bends = np.empty((c, m, 3, n_coords)), np.empty(c)
