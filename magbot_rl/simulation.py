@@ -365,8 +365,10 @@ class Simulation:
 
     def step(self, n_periods: int = 1) -> Collisions:
         """Advance ``n_periods`` control periods; returns (and keeps in :attr:`last_collisions`) what collided."""
+        if isinstance(n_periods, bool) or not isinstance(n_periods, (int, np.integer)) or n_periods < 0:
+            raise ValueError(f"n_periods must be a non-negative integer, got {n_periods!r}")
         seen = _NO_COLLISIONS
-        for _ in range(int(n_periods)):
+        for _ in range(n_periods):
             self._fill_controls(self._plan())
             mujoco.mj_getState(self.model, self.data, self._state, _STATE_SPEC)
             self._rollout.rollout(

@@ -210,6 +210,8 @@ def test_bad_commands_give_clear_errors_and_change_nothing():
         sim.command_movers(np.array([[np.inf, 0.3, 0.0]]), [0])
     with pytest.raises(ValueError, match="one target per mover index"):
         sim.command_movers(np.zeros((1, 3)), [7])
+    with pytest.raises(ValueError, match="n_periods must be a non-negative integer"):
+        sim.step(2.5)
     sim.step(5)
     np.testing.assert_allclose(sim.gripper_setpoint(), before)
     with pytest.raises(ValueError, match="multiple of the 0.001 s physics step"):
