@@ -146,6 +146,36 @@ def _look_at_quat(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
     return quat
 
 
+def mover_pairs(config: SceneConfig) -> list[tuple[int, int]]:
+    """Every pair of movers (a < b), each watched by a contact sensor."""
+    return [(a, b) for a in range(config.n_movers) for b in range(a + 1, config.n_movers)]
+
+
+def object_names(config: SceneConfig) -> list[str]:
+    """Names of the scene's objects, ``cube0``, ..., ``pedestal0``, ...; each is the prefix of its body."""
+    return [f"cube{c}" for c in range(len(config.cubes))] + [f"pedestal{p}" for p in range(len(config.pedestals))]
+
+
+def object_body(name: str) -> str:
+    """Body of an object named by :func:`object_names` (``cube0`` -> ``cube0/cube``)."""
+    return f"{name}/{name.rstrip('0123456789')}"
+
+
+def mover_contact_sensor(a: int, b: int) -> str:
+    """Name of the sensor counting contacts between movers a and b."""
+    return f"contact/mover{a}-mover{b}"
+
+
+def magbot_contact_sensor(magbot: int, other: str) -> str:
+    """Name of the sensor counting contacts of a MagBot (platform subtree) with ``tiles`` or an object."""
+    return f"contact/magbot{magbot}-{other}"
+
+
+def grasp_sensor(magbot: int, side: str, cube: int) -> str:
+    """Name of the sensor counting contacts of a MagBot's left or right pad with a cube."""
+    return f"grasp/magbot{magbot}-pad_{side}-cube{cube}"
+
+
 def _add_contact_sensor(spec: mujoco.MjSpec, name: str, first: tuple, second: tuple) -> None:
     """Contact sensor counting contacts between two (objtype, name) sets; data 'found' (count of contacts)."""
     spec.add_sensor(
@@ -226,22 +256,19 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
         spec.site(f"pedestal{p}/top").pos = [0.0, 0.0, pedestal.height_m]
 
     body, subtree = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_XBODY
-    for a in range(config.n_movers):
-        for b in range(a + 1, config.n_movers):
-            _add_contact_sensor(
-                spec, f"contact/mover{a}-mover{b}", (body, f"mover{a}/mover"), (body, f"mover{b}/mover")
-            )
-    objects = [f"cube{c}/cube" for c in range(len(config.cubes))]
-    objects += [f"pedestal{p}/pedestal" for p in range(len(config.pedestals))]
+    for a, b in mover_pairs(config):
+        _add_contact_sensor(spec, mover_contact_sensor(a, b), (body, f"mover{a}/mover"), (body, f"mover{b}/mover"))
     for b in range(len(config.magbots)):
         magbot = (subtree, f"magbot{b}/platform")
-        _add_contact_sensor(spec, f"contact/magbot{b}-tiles", magbot, (subtree, "tiles"))
-        for name in objects:
-            _add_contact_sensor(spec, f"contact/magbot{b}-{name.split('/')[0]}", magbot, (body, name))
+        _add_contact_sensor(spec, magbot_contact_sensor(b, "tiles"), magbot, (subtree, "tiles"))
+        for name in object_names(config):
+            _add_contact_sensor(
+                spec, magbot_contact_sensor(b, name), magbot, (body, f"{name}/{name.rstrip('0123456789')}")
+            )
         for c in range(len(config.cubes)):
             for side in ("left", "right"):
                 pad = (body, f"magbot{b}/pad_{side}")
-                _add_contact_sensor(spec, f"grasp/magbot{b}-pad_{side}-cube{c}", pad, (body, f"cube{c}/cube"))
+                _add_contact_sensor(spec, grasp_sensor(b, side, c), pad, (body, f"cube{c}/cube"))
     return spec
 
 

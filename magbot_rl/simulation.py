@@ -14,7 +14,7 @@ import numpy as np
 from mujoco import rollout
 
 from magbot_rl.constants import GEOMETRY
-from magbot_rl.control import ChannelKind, Channels, MotionLimits, ik_constants, plan_period
+from magbot_rl.control import ChannelKind, Channels, MotionLimits, plan_period
 from magbot_rl.kinematics import (
     MOVER_FIELDS,
     POSE_FIELDS,
@@ -27,7 +27,17 @@ from magbot_rl.kinematics import (
     sample_reachable_poses,
     to_platform_coordinates,
 )
-from magbot_rl.scene import MOVER_JOINTS, SceneConfig, build_model, magbot_joint_positions
+from magbot_rl.scene import (
+    MOVER_JOINTS,
+    SceneConfig,
+    build_model,
+    grasp_sensor,
+    magbot_contact_sensor,
+    magbot_joint_positions,
+    mover_contact_sensor,
+    mover_pairs,
+    object_names,
+)
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _SETTLED_DISTANCE = 1e-9  # set-point distance (channel units) at which a mode switch's raise phase is done
@@ -40,14 +50,14 @@ _UNBOUNDED = np.full(3, np.inf)
 def _magbot_channel(coords: np.ndarray, single_track: bool) -> Channels:
     return Channels(
         ChannelKind.MAGBOT, coords[None].copy(), np.zeros((1, 7)), coords[None].copy(), np.array([single_track]),
-        _PLATFORM_LOWER, _PLATFORM_UPPER, ik_constants(GEOMETRY),
+        _PLATFORM_LOWER, _PLATFORM_UPPER,
     )  # fmt: skip
 
 
 def _mover_channel(start: np.ndarray) -> Channels:
     return Channels(
         ChannelKind.MOVER, start[None].copy(), np.zeros((1, 3)), start[None].copy(), np.array([False]),
-        -_UNBOUNDED, _UNBOUNDED, ik_constants(GEOMETRY),
+        -_UNBOUNDED, _UNBOUNDED,
     )  # fmt: skip
 
 
@@ -89,7 +99,6 @@ class _Index:
     mover_qpos: np.ndarray  # (n_movers, 6)
     mover_dof: np.ndarray  # (n_movers, 6)
     mover_actuator: np.ndarray  # (n_movers, 6)
-    velocity_feedforward_s: np.ndarray  # (n_movers, 6) kv / kp of each actuator
     planar_yaw_actuators: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # x, y, gamma ids
     planar_yaw_feedforward_s: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (n_movers, 3)
     magbot_joints: list[dict[str, tuple[int, int]]] = field(default_factory=list)  # name -> (qpos adr, width)
@@ -119,7 +128,7 @@ def _build_index(model: mujoco.MjModel, config: SceneConfig) -> _Index:
     dof = np.array([[model.joint(f"mover{k}/{a}").dofadr[0] for a in MOVER_JOINTS] for k in range(n)])
     act = np.array([[model.actuator(f"mover{k}/{a}").id for a in MOVER_JOINTS] for k in range(n)])
     feedforward = -model.actuator_biasprm[act, 2] / model.actuator_gainprm[act, 0]
-    index = _Index(qpos, dof, act, feedforward, act[:, [0, 1, 5]].ravel(), feedforward[:, [0, 1, 5]])
+    index = _Index(qpos, dof, act, act[:, [0, 1, 5]].ravel(), feedforward[:, [0, 1, 5]])
     joint_names = list(magbot_joint_positions(np.array(config.magbots[0].pose), False).keys()) if config.magbots else []
     for b in range(len(config.magbots)):
         index.magbot_joints.append({name: _joint_address(model, f"magbot{b}/{name}") for name in joint_names})
@@ -127,31 +136,26 @@ def _build_index(model: mujoco.MjModel, config: SceneConfig) -> _Index:
         index.pad_sites.append((model.site(f"magbot{b}/pad_left").id, model.site(f"magbot{b}/pad_right").id))
         index.platform_body.append(model.body(f"magbot{b}/platform").id)
     index.cube_qpos = [_joint_address(model, f"cube{c}/cube")[0] for c in range(len(config.cubes))]
-    object_adr, grasp_adr = [], []
-    for sensor in range(model.nsensor):
-        kind, _, pair = model.sensor(sensor).name.partition("/")
-        first, _, second = pair.partition("-")
-        adr = int(model.sensor_adr[sensor])
-        if kind != "contact":
-            continue
-        if first.startswith("mover"):
-            index.mover_pairs.append((int(first[len("mover") :]), int(second[len("mover") :])))
-            index.mover_pair_adr.append(adr)
-        elif second == "tiles":
-            index.tile_magbots.append(int(first[len("magbot") :]))
-            index.tile_adr.append(adr)
-        else:
-            index.objects.append((int(first[len("magbot") :]), second))
-            object_adr.append(adr)
-            pads = [f"grasp/{first}-pad_{side}-{second}" for side in ("left", "right")]
-            grasp_adr.append(
-                [int(model.sensor_adr[model.sensor(p).id]) if second.startswith("cube") else 0 for p in pads]
-            )
-    index.object_adr = np.array(object_adr, dtype=int)
-    index.grasp_adr = np.array(grasp_adr, dtype=int).reshape(-1, 2)
-    index.grasp_weight = np.array(
-        [[1.0, 1.0] if name.startswith("cube") else [0.0, 0.0] for _, name in index.objects]
+
+    def adr(name: str) -> int:
+        return int(model.sensor_adr[model.sensor(name).id])
+
+    index.mover_pairs = mover_pairs(config)
+    index.mover_pair_adr = [adr(mover_contact_sensor(a, b)) for a, b in index.mover_pairs]
+    index.tile_magbots = list(range(len(config.magbots)))
+    index.tile_adr = [adr(magbot_contact_sensor(b, "tiles")) for b in index.tile_magbots]
+    index.objects = [(b, name) for b in index.tile_magbots for name in object_names(config)]
+    index.object_adr = np.array([adr(magbot_contact_sensor(b, name)) for b, name in index.objects], dtype=int)
+    # Pads touching a cube are a grasp: their contacts are taken off the MagBot's count for that cube.
+    cubes = [name[len("cube") :] if name.startswith("cube") else None for _, name in index.objects]
+    index.grasp_adr = np.array(
+        [
+            [adr(grasp_sensor(b, side, int(c))) if c else 0 for side in ("left", "right")]
+            for (b, _), c in zip(index.objects, cubes)
+        ],
+        dtype=int,
     ).reshape(-1, 2)
+    index.grasp_weight = np.array([[1.0, 1.0] if c else [0.0, 0.0] for c in cubes]).reshape(-1, 2)
     return index
 
 
