@@ -6,6 +6,7 @@ import pytest
 
 from magbot_rl import GEOMETRY, TileLayout, sample_reachable_poses
 from magbot_rl.control import MotionLimits
+from magbot_rl.layout import squares_overlap
 from magbot_rl.scene import MagBotConfig, PedestalConfig, SceneConfig
 from magbot_rl.simulation import Simulation
 from tests.conftest import CUBE_XYZ, assert_pose_close, grasp_scene
@@ -156,10 +157,31 @@ def test_mover_driven_over_a_hole_is_off_the_tiles():
     assert seen.counts() == {"mover_mover": 0, "mover_off_tiles": 1, "magbot_tiles": 0, "magbot_objects": 0}
 
 
-def test_brief_excursion_off_the_layout_between_control_steps_is_seen():
-    sim = Simulation(SceneConfig(magbots=(), free_movers=((0.0775, 0.36, 0.0),)))
-    sim.command_movers(np.array([[0.0775, 0.36, np.pi / 4]]))  # turning at the edge: corners sweep past it
-    assert sim.step(2).mover_off_tiles == (0,)
+def test_turning_at_the_layout_edge_sweeps_the_corners_off_the_tiles():
+    sim = Simulation(SceneConfig(magbots=(), free_movers=((0.0775, 0.36, 0.0),)))  # flush with the edge
+    assert not sim.step(2)
+    sim.command_movers(np.array([[0.0775, 0.36, np.pi / 4]]))
+    assert sim.step(10).mover_off_tiles == (0,)
+
+
+def test_a_contact_that_starts_and_ends_between_control_steps_is_seen():
+    """Mover 1 grazes the corner of mover 0 (turned 45 deg) in passing; with a 100 ms control period the
+    footprints overlap at neither end of the period in which they touch."""
+    lane_y = 0.30 + 0.0775 * np.sqrt(2) + 0.0775 - 0.002  # the corner reaches 2 mm into mover 1's lane
+    scene = SceneConfig(magbots=(), free_movers=((0.48, 0.30, np.pi / 4), (0.16, lane_y, 0.0)))
+    sim = Simulation(scene, control_period_s=0.1)
+    sim.command_movers(np.array([[0.81, lane_y, 0.0]]), [1])
+
+    def overlapping():
+        p = sim.mover_poses()
+        return bool(squares_overlap(p[0, :2], p[0, 5], p[1, :2], p[1, 5]))
+
+    unseen_at_period_ends = []
+    for _ in range(8):
+        before = overlapping()
+        touched = (0, 1) in sim.step().mover_mover
+        unseen_at_period_ends.append(touched and not before and not overlapping())
+    assert any(unseen_at_period_ends)
 
 
 def test_gripper_against_an_object_and_against_the_tiles_is_a_collision():
