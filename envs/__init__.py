@@ -1,1 +1,19 @@
-"""Gymnasium and PettingZoo environments over the magbot_rl simulation core (not built yet)."""
+"""Gymnasium environments over the magbot_rl simulation, registered under the ``MagBot`` namespace.
+
+``import envs`` registers them; then ``gymnasium.make("MagBot/Reach-v0", action_mode="movers")`` and so on.
+"""
+
+import gymnasium as gym
+
+from magbot_rl.tasks import PickPlaceTask, ReachTask
+
+TASKS = (ReachTask, PickPlaceTask)
+
+for _task in TASKS:
+    if _task.name not in gym.registry:
+        gym.register(
+            id=_task.name,
+            entry_point="envs.magbot_env:" + ("MagBotGoalEnv" if _task.goal_conditioned else "MagBotEnv"),
+            kwargs={"task": _task},
+            max_episode_steps=_task.max_episode_steps,
+        )

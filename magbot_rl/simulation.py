@@ -436,6 +436,48 @@ class Simulation:
         """
         return self.data.qfrc_actuator[self._index.mover_dof].copy()
 
+    def cube_pose(self, cube: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Position (3,) in m and orientation quaternion (4,) (w, x, y, z) of a cube."""
+        adr = self._index.cube_qpos[cube]
+        return self.data.qpos[adr : adr + 3].copy(), self.data.qpos[adr + 3 : adr + 7].copy()
+
+    def place_cube(self, position_m: np.ndarray, quat: np.ndarray = (1.0, 0.0, 0.0, 0.0), cube: int = 0) -> None:
+        """Put a cube at rest at a position (m) and orientation (w, x, y, z)."""
+        position = require_finite(np.asarray(position_m, dtype=float), "position_m", ("x", "y", "z"))
+        quat = np.asarray(quat, dtype=float)
+        if quat.shape != (4,) or not np.isfinite(quat).all() or np.linalg.norm(quat) == 0:
+            raise ValueError(f"quat must be a finite non-zero (w, x, y, z) quaternion, got {quat.tolist()}")
+        adr, dof = self._index.cube_qpos[cube], self.model.jnt_dofadr[self.model.joint(f"cube{cube}/cube").id]
+        self.data.qpos[adr : adr + 7] = [*position, *(quat / np.linalg.norm(quat))]
+        self.data.qvel[dof : dof + 6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def move_pedestal(self, centre_xy_m: np.ndarray, pedestal: int = 0) -> None:
+        """Move a pedestal's footprint centre (m); its size and height stay as built."""
+        centre = require_finite(np.asarray(centre_xy_m, dtype=float), "centre_xy_m", ("x", "y"))
+        self.model.body(f"pedestal{pedestal}/pedestal").pos[:2] = centre
+        mujoco.mj_forward(self.model, self.data)
+
+    def pad_contacts(self, magbot: int = 0, cube: int = 0) -> tuple[bool, bool]:
+        """Whether the left and right pad touched the cube in the last control period."""
+        index = self._index
+        for row, (b, name) in enumerate(index.objects):
+            if b == magbot and name == f"cube{cube}":
+                seen = self._sensors[0][:, index.grasp_adr[row]].max(axis=0)
+                return bool(seen[0] > 0), bool(seen[1] > 0)
+        raise ValueError(f"the scene has no cube {cube} for MagBot {magbot}")
+
+    def gripper_rotation(self, magbot: int = 0) -> np.ndarray:
+        """Measured orientation of the gripper site ``(3, 3)``; its z column is the approach axis."""
+        return self.data.site_xmat[self._index.gripper_site[magbot]].reshape(3, 3).copy()
+
+    def gripper_velocity(self, magbot: int = 0) -> np.ndarray:
+        """Linear (m/s) then angular (rad/s) velocity of the gripper site in the world frame ``(6,)``."""
+        velocity = np.zeros(6)
+        site = self._index.gripper_site[magbot]
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, site, velocity, 0)
+        return np.concatenate([velocity[3:], velocity[:3]])
+
     def last_mover_setpoints(self) -> np.ndarray:
         """Mover (x, y, gamma) set-points of the last period, at its start and after every physics step
         ``(steps + 1, n_movers, 3)``."""

@@ -1,0 +1,267 @@
+"""The Gymnasium environment over the MagBot simulation: one class, parameterised by a task and an action mode.
+
+Action modes: ``"gripper"`` (normalised deltas of chosen gripper-pose axes, routed through the IK, with a
+mode-switch component where the task needs it) and ``"movers"`` (normalised deltas of x, y, gamma of the three
+movers, projected onto what the linkage can follow). Out-of-range actions are clipped; NaN or inf raise.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from magbot_rl.constants import GEOMETRY
+from magbot_rl.kinematics import (
+    POSE_FIELDS,
+    check_workspace,
+    forward_kinematics,
+    inverse_kinematics,
+    mover_distances,
+)
+from magbot_rl.simulation import Simulation
+from magbot_rl.tasks import SAFE_MOVER_SIZE_M, Task
+
+GRIPPER_STEP = dict(zip(POSE_FIELDS, (0.02, 0.02, 0.02, 0.1, 0.1, 0.1, 0.002)))  # full action per 40 ms step
+MOVER_STEP = np.array([0.02, 0.02, 1.0])  # full action per step for a mover's x, y (m) and gamma (rad)
+ACTION_MODES = ("gripper", "movers")
+_BISECTIONS = 8
+
+
+def _project_pose(previous: np.ndarray, candidate: np.ndarray, single_track: bool, sim: Simulation) -> np.ndarray:
+    """The reachable pose closest to ``candidate`` on the segment from the reachable ``previous``.
+
+    Box limits (alpha, finger opening, platform height) are clipped first; the rest (tiles, overlap, finger tips
+    above the tiles) by bisection along the segment.
+    """
+    g, z_m = GEOMETRY, sim.scene.z_m
+    pose = candidate.copy()
+    pose[3] = np.clip(pose[3], g.alpha_min_rad, g.alpha_max_rad)
+    pose[6] = np.clip(pose[6], 0.0, g.finger_opening_max_m)
+    z_p = np.clip(pose[2] - g.n * np.cos(pose[3]) - z_m, g.z_p_min, g.z_p_max)
+    pose[2] = z_p + g.n * np.cos(pose[3]) + z_m
+
+    def valid(p: np.ndarray) -> bool:
+        return int(check_workspace(p, single_track, sim.scene.layout, z_m, mover_size_m=SAFE_MOVER_SIZE_M)) == 0
+
+    if valid(pose):
+        return pose
+    good, bad = 0.0, 1.0
+    for _ in range(_BISECTIONS):
+        middle = 0.5 * (good + bad)
+        if valid(previous + middle * (pose - previous)):
+            good = middle
+        else:
+            bad = middle
+    return previous + good * (pose - previous)
+
+
+class MagBotEnv(gym.Env):
+    """One Gripper MagBot performing a :class:`~magbot_rl.tasks.Task`; one step is one 40 ms control period."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
+    MOVER_STEP = MOVER_STEP
+
+    def __init__(
+        self,
+        task: type[Task],
+        action_mode: str = "gripper",
+        axes: tuple[str, ...] | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+        **task_options,
+    ) -> None:
+        if action_mode not in ACTION_MODES:
+            raise ValueError(f"unknown action_mode {action_mode!r}; allowed: {list(ACTION_MODES)}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"unknown render_mode {render_mode!r}; allowed: {self.metadata['render_modes']}")
+        try:
+            self.task = task(**task_options)
+        except TypeError as error:
+            env_options = ["action_mode", "axes", "render_mode", "width", "height"]
+            raise TypeError(f"{error}; environment options: {env_options}") from None
+        self.action_mode = action_mode
+        self.axes = tuple(axes) if axes is not None else self.task.default_axes
+        unknown = [a for a in self.axes if a not in POSE_FIELDS]
+        if unknown or not self.axes:
+            raise ValueError(f"unknown axes {unknown}; choose a non-empty subset of {list(POSE_FIELDS)}")
+        self.render_mode, self._size = render_mode, (height, width)
+        self.sim = Simulation(self.task.scene())
+        self._axis_index = np.array([POSE_FIELDS.index(a) for a in self.axes])
+        self._axis_step = np.array([GRIPPER_STEP[a] for a in self.axes])
+        n_action = len(self.axes) + self.task.needs_mode_switch if action_mode == "gripper" else 9
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (n_action,), np.float32)
+        low, high = self._observation_bounds()
+        observation = gym.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        if self.task.goal_conditioned:
+            g_low, g_high = self.task.goal_bounds()
+            goal = gym.spaces.Box(g_low.astype(np.float32), g_high.astype(np.float32), dtype=np.float32)
+            self.observation_space = gym.spaces.Dict(
+                {"observation": observation, "achieved_goal": goal, "desired_goal": goal}
+            )
+        else:
+            self.observation_space = observation
+        self._renderer: mujoco.Renderer | None = None
+        self._viewer = None
+        self._steps = 0
+
+    # ------------------------------------------------------------------ spaces and observations
+    def _observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        size_x, size_y = self.sim.scene.layout.size_m
+        robot_low = np.concatenate(
+            [[-0.5, -0.5, -0.1], -np.ones(6), [0.0], -10 * np.ones(6), -np.ones(12), [0.0]]
+        )  # fmt: skip
+        robot_high = np.concatenate(
+            [[size_x + 0.5, size_y + 0.5, 0.6], np.ones(6), [0.02], 10 * np.ones(6), np.ones(12), [1.0]]
+        )  # fmt: skip
+        task_low, task_high = self.task.observation_bounds()
+        return np.concatenate([robot_low, task_low]), np.concatenate([robot_high, task_high])
+
+    def _robot_observation(self) -> np.ndarray:
+        """Gripper position, 6D rotation, opening, velocities; movers relative to the platform; mode."""
+        sim = self.sim
+        pose = sim.gripper_pose()
+        rotation = sim.gripper_rotation()
+        movers = sim.mover_poses()[:3]
+        heading = pose[5]
+        cos, sin = np.cos(heading), np.sin(heading)
+        centre = movers[:2, :2].mean(axis=0)
+        offset = movers[:, :2] - centre
+        local = np.stack([offset @ [cos, sin], offset @ [-sin, cos]], axis=-1)  # (3, 2) in the platform frame
+        yaw = movers[:, 5] - heading
+        relative = np.concatenate([local, np.cos(yaw)[:, None], np.sin(yaw)[:, None]], axis=-1).ravel()
+        return np.concatenate(
+            [pose[:3], rotation[:, :2].T.ravel(), pose[6:7], sim.gripper_velocity(), relative,
+             [float(sim.single_track())]]
+        )  # fmt: skip
+
+    def _observe(self):
+        space = self.observation_space["observation"] if self.task.goal_conditioned else self.observation_space
+        flat = np.concatenate([self._robot_observation(), self.task.observation(self.sim)])
+        flat = np.clip(flat, space.low, space.high).astype(np.float32)
+        if not self.task.goal_conditioned:
+            return flat
+        goal_space = self.observation_space["desired_goal"]
+        clip = lambda g: np.clip(g, goal_space.low, goal_space.high).astype(np.float32)  # noqa: E731
+        return {"observation": flat, "achieved_goal": clip(self.task.achieved_goal(self.sim)),
+                "desired_goal": clip(self.task.goal)}  # fmt: skip
+
+    # ------------------------------------------------------------------ reset and step
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.task.start(self.sim, self.np_random)
+        self._steps = 0
+        return self._observe(), {"is_success": False}
+
+    def _apply(self, action: np.ndarray) -> float:
+        """Command the action; returns how far it had to be projected onto the reachable set."""
+        sim = self.sim
+        if self.action_mode == "gripper":
+            current = sim.gripper_setpoint()
+            single_track = sim.single_track()
+            if self.task.needs_mode_switch:
+                single_track = bool(action[-1] > 0)
+            candidate = current.copy()
+            candidate[self._axis_index] += action[: len(self.axes)] * self._axis_step
+            target = _project_pose(current, candidate, sim.single_track(), sim)
+            projection = float(np.linalg.norm(candidate - target))
+            if single_track != sim.single_track():
+                try:
+                    sim.command_gripper(target, single_track)
+                    return projection
+                except ValueError:  # raising the platform here would leave the tiles: stay in this mode
+                    projection += 1.0
+            sim.command_gripper(target)
+            return projection
+        proposed = sim.mover_setpoints()[:3] + action.reshape(3, 3) * MOVER_STEP
+        target = _project_pose(sim.gripper_setpoint(), _feasible_pose(proposed, sim), sim.single_track(), sim)
+        feasible = inverse_kinematics(target, sim.scene.z_m, sim.single_track())
+        # The feasible mover targets are reached along the linkage's own path (the generator interpolates the
+        # pose they stand for), so the movers never pull the mechanism apart on the way.
+        sim.command_gripper(target)
+        planar, yaw = np.linalg.norm((proposed - feasible)[:, :2]), np.linalg.norm(proposed[:, 2] - feasible[:, 2])
+        return float(planar + 0.01 * yaw)
+
+    def step(self, action):
+        action = np.asarray(action, dtype=float)
+        if action.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
+        if not np.isfinite(action).all():
+            raise ValueError(f"action contains NaN or inf at {np.flatnonzero(~np.isfinite(action)).tolist()}")
+        action = np.clip(action, -1.0, 1.0)
+        projection = self._apply(action)
+        self.task.before_step(self.sim, self._steps)
+        collisions = self.sim.step()
+        self._steps += 1
+        achieved = self.task.achieved_goal(self.sim)
+        info = {f"reward_{k}": v for k, v in self.task.step_terms(self.sim, collisions, projection).items()}
+        info["released"] = self.task.released(self.sim)
+        info["projection"] = projection
+        info["collisions"] = collisions.counts()
+        info["single_track"] = self.sim.single_track()
+        goal_terms = self.task.goal_terms(achieved[None], self.task.goal[None])
+        info.update({f"reward_{k}": float(v[0]) for k, v in goal_terms.items()})
+        success = bool(self.task.success(achieved[None], self.task.goal[None], np.array([info["released"]]))[0])
+        info["is_success"] = success
+        reward = float(sum(v for k, v in info.items() if k.startswith("reward_")))
+        collided = bool(collisions)
+        terminated = success or (collided and self.task.config.terminate_on_collision)
+        return self._observe(), reward, terminated, False, info
+
+    # ------------------------------------------------------------------ rendering
+    def render(self):
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                self._renderer = mujoco.Renderer(self.sim.model, *self._size)
+            self._renderer.update_scene(self.sim.data, camera="overview")
+            return self._renderer.render()
+        if self.render_mode == "human":
+            if self._viewer is None:
+                import mujoco.viewer
+
+                self._viewer = mujoco.viewer.launch_passive(self.sim.model, self.sim.data)
+            self._viewer.sync()
+        return None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+
+class MagBotGoalEnv(MagBotEnv):
+    """Goal-conditioned variant: Dict observations and a vectorised ``compute_reward`` for HER."""
+
+    def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray:
+        """Rewards for (relabelled) goals, ``(B, k)`` x2 and B infos -> ``(B,)``; equals the step rewards."""
+        achieved, desired = np.asarray(achieved_goal, float), np.asarray(desired_goal, float)
+        batched = achieved.ndim > 1
+        achieved, desired = np.atleast_2d(achieved), np.atleast_2d(desired)
+        infos = list(info) if batched else [info]
+        goal_terms = self.task.goal_terms(achieved, desired)
+        goal_keys = {f"reward_{k}" for k in goal_terms}
+        other = np.array(
+            [sum(v for k, v in i.items() if k.startswith("reward_") and k not in goal_keys) for i in infos]
+        )
+        total = sum(goal_terms.values()) + other
+        return total if batched else float(total[0])
+
+
+def _feasible_pose(movers: np.ndarray, sim: Simulation) -> np.ndarray:
+    """The gripper pose whose IK is closest to arbitrary mover targets ``(3, 3)``: the mover 1-2 distance is
+    clipped into the linkage's range and mover 3 is replaced where the linkage puts it."""
+    d12_min, d12_max = mover_distances(np.array([GEOMETRY.z_p_max, GEOMETRY.z_p_min]))[0]
+    fixed = movers.copy()
+    centre, span = (movers[0, :2] + movers[1, :2]) / 2, movers[1, :2] - movers[0, :2]
+    length = np.linalg.norm(span)
+    heading = sim.gripper_setpoint()[5]
+    direction = span / length if length > 1e-9 else np.array([np.cos(heading), np.sin(heading)])
+    half = np.clip(length, d12_min, d12_max) / 2
+    fixed[0, :2], fixed[1, :2] = centre - half * direction, centre + half * direction
+    fixed[2, :2] = centre  # mover 3's position is implied by the others; FK reads only its yaw
+    pose, _ = forward_kinematics(fixed, sim.scene.z_m, sim.gripper_setpoint()[5])
+    return pose

@@ -1,0 +1,110 @@
+"""Scripted experts built on the IK, with no learning: they prove each task solvable and give a baseline.
+
+An expert reads the true state from the environment (``env.unwrapped``) and returns the action that moves the
+gripper set-point towards its current waypoint, in either action mode.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from magbot_rl.constants import GEOMETRY
+from magbot_rl.kinematics import inverse_kinematics
+from magbot_rl.tasks import GRIP_ABOVE_CENTRE_M, PickPlaceTask, ReachTask
+
+CLOSED_ON_CUBE_M = 0.010  # commanded opening when gripping: the pads stop on the 16 mm cube and squeeze it
+LIFT_M = 0.03  # off the start pedestal
+CLEARANCE_M = 0.012  # above the goal pedestal while carrying
+
+
+def _action_towards(env, waypoint: np.ndarray, single_track: bool | None = None) -> np.ndarray:
+    """Action moving the set-point towards ``waypoint`` (7,), as far as one step allows."""
+    sim = env.sim
+    if env.action_mode == "movers":
+        mode = sim.single_track() if single_track is None else single_track
+        movers = inverse_kinematics(waypoint, sim.scene.z_m, mode)
+        step = (movers - sim.mover_setpoints()[:3]) / env.MOVER_STEP
+        return np.clip(step.ravel(), -1.0, 1.0)
+    delta = (waypoint - sim.gripper_setpoint())[env._axis_index] / env._axis_step
+    action = np.clip(delta, -1.0, 1.0)
+    if env.task.needs_mode_switch:
+        mode = sim.single_track() if single_track is None else single_track
+        action = np.append(action, 1.0 if mode else -1.0)
+    return action
+
+
+def _close(a: np.ndarray, b: np.ndarray, position_m: float = 1e-3, angle_rad: float = 0.01) -> bool:
+    return (
+        np.abs(a[:3] - b[:3]).max() < position_m
+        and np.abs(a[3:6] - b[3:6]).max() < angle_rad
+        and abs(a[6] - b[6]) < 2e-4
+    )
+
+
+class ReachExpert:
+    """Heads straight for the target pose (position, and the rest of the target pose where the task asks)."""
+
+    def __init__(self, env) -> None:
+        self.env = env.unwrapped
+
+    def reset(self) -> None:
+        pass
+
+    def __call__(self, observation) -> np.ndarray:
+        env = self.env
+        waypoint = env.sim.gripper_setpoint()
+        waypoint[:3] = env.task.target_pose[:3]
+        if env.action_mode == "movers" or env.task.config.orientation:
+            waypoint[3:6] = env.task.target_pose[3:6]
+        if env.action_mode == "movers" or env.task.config.fingers:
+            waypoint[6] = env.task.target_pose[6]
+        return _action_towards(env, waypoint)
+
+
+class PickPlaceExpert:
+    """Approach from behind with open fingers, grip, lift, (flip), carry, lower, open, back off."""
+
+    def __init__(self, env) -> None:
+        self.env = env.unwrapped
+        self.reset()
+
+    def reset(self) -> None:
+        self.phase, self.hold = 0, 0
+
+    def __call__(self, observation) -> np.ndarray:
+        env, sim = self.env, self.env.sim
+        cube, _ = sim.cube_pose()
+        goal = env.task.goal[:3]
+        flip = env.task.config.flip
+        pose = sim.gripper_setpoint()
+        beta = np.pi if flip and self.phase >= 5 else 0.0
+        grip = lambda x, y, z, f: np.array([x, y, z + GRIP_ABOVE_CENTRE_M, -np.pi / 2, beta, 0.0, f])  # noqa: E731
+        open_f, closed_f = GEOMETRY.finger_opening_max_m, CLOSED_ON_CUBE_M
+        carry_z = max(env.task.start_height + LIFT_M, goal[2] + CLEARANCE_M)
+        middle_x = 0.5 * (env.task.start_x + goal[0])  # turn the cube here: mid-turn the movers' corners stick out
+        plan = [
+            grip(cube[0], cube[1] - 0.05, cube[2], open_f),  # 0: behind the cube
+            grip(cube[0], cube[1], cube[2], open_f),  # 1: around it
+            grip(cube[0], cube[1], cube[2], closed_f),  # 2: close
+            grip(pose[0], pose[1], carry_z, closed_f),  # 3: lift
+            grip(middle_x, goal[1], carry_z, closed_f),  # 4: halfway
+            grip(middle_x, goal[1], carry_z, closed_f),  # 5: flip there (beta -> pi) where asked
+            grip(goal[0], goal[1], carry_z, closed_f),  # 6: over the goal
+            grip(goal[0], goal[1], goal[2], closed_f),  # 7: lower onto it
+            grip(goal[0], goal[1], goal[2], open_f),  # 8: open
+            grip(goal[0], goal[1] - 0.06, goal[2], open_f),  # 9: back off
+        ]
+        waypoint = plan[min(self.phase, len(plan) - 1)]
+        if self.phase < len(plan) - 1 and _close(pose, waypoint):
+            self.hold += 1
+            if self.hold >= (8 if self.phase in (2, 8) else 2):  # let the pads settle on the cube
+                self.phase, self.hold = self.phase + 1, 0
+        return _action_towards(env, waypoint)
+
+
+EXPERTS = {ReachTask.name: ReachExpert, PickPlaceTask.name: PickPlaceExpert}
+
+
+def expert_for(env):
+    """The scripted expert of an environment made with ``gymnasium.make``."""
+    return EXPERTS[env.unwrapped.task.name](env)
