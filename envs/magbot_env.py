@@ -194,20 +194,24 @@ class MagBotEnv(gym.Env):
         self.task.before_step(self.sim, self._steps)
         collisions = self.sim.step()
         self._steps += 1
-        achieved = self.task.achieved_goal(self.sim)
         info = {f"reward_{k}": v for k, v in self.task.step_terms(self.sim, collisions, projection).items()}
         info["released"] = self.task.released(self.sim)
         info["projection"] = projection
         info["collisions"] = collisions.counts()
         info["single_track"] = self.sim.single_track()
-        goal_terms = self.task.goal_terms(achieved[None], self.task.goal[None])
+        observation = self._observe()
+        achieved, desired = self._goals(observation)
+        goal_terms = self.task.goal_terms(achieved[None], desired[None])
         info.update({f"reward_{k}": float(v[0]) for k, v in goal_terms.items()})
-        success = bool(self.task.success(achieved[None], self.task.goal[None], np.array([info["released"]]))[0])
+        success = bool(self.task.success(achieved[None], desired[None], np.array([info["released"]]))[0])
         info["is_success"] = success
         reward = float(sum(v for k, v in info.items() if k.startswith("reward_")))
-        collided = bool(collisions)
-        terminated = success or (collided and self.task.config.terminate_on_collision)
-        return self._observe(), reward, terminated, False, info
+        terminated = success or (bool(collisions) and self.task.config.terminate_on_collision)
+        return observation, reward, terminated, False, info
+
+    def _goals(self, observation) -> tuple[np.ndarray, np.ndarray]:
+        """Achieved and desired goal that the reward and the success are computed from."""
+        return self.task.achieved_goal(self.sim), self.task.goal
 
     # ------------------------------------------------------------------ rendering
     def render(self):
@@ -218,9 +222,9 @@ class MagBotEnv(gym.Env):
             return self._renderer.render()
         if self.render_mode == "human":
             if self._viewer is None:
-                import mujoco.viewer
+                from mujoco import viewer  # needs a display; imported only when asked for
 
-                self._viewer = mujoco.viewer.launch_passive(self.sim.model, self.sim.data)
+                self._viewer = viewer.launch_passive(self.sim.model, self.sim.data)
             self._viewer.sync()
         return None
 
@@ -235,6 +239,10 @@ class MagBotEnv(gym.Env):
 
 class MagBotGoalEnv(MagBotEnv):
     """Goal-conditioned variant: Dict observations and a vectorised ``compute_reward`` for HER."""
+
+    def _goals(self, observation) -> tuple[np.ndarray, np.ndarray]:
+        # The goals as the agent sees them (float32), so that compute_reward on them gives the step reward.
+        return observation["achieved_goal"].astype(float), observation["desired_goal"].astype(float)
 
     def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray:
         """Rewards for (relabelled) goals, ``(B, k)`` x2 and B infos -> ``(B,)``; equals the step rewards."""

@@ -1,0 +1,139 @@
+"""Contract tests for every registered environment and both action modes, HER, rendering, bad input, and the
+scripted experts' success rates."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import envs
+from magbot_rl.scripted import expert_for
+
+ENV_IDS = [task.name for task in envs.TASKS]
+VARIANTS = [(env_id, mode) for env_id in ENV_IDS for mode in ("gripper", "movers")]
+
+
+def _make(env_id, mode, **kwargs):
+    return gym.make(env_id, action_mode=mode, **kwargs)
+
+
+@pytest.mark.parametrize(("env_id", "mode"), VARIANTS)
+def test_env_checkers_pass(env_id, mode):
+    env = _make(env_id, mode)
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped)
+    env.close()
+
+
+@pytest.mark.parametrize(("env_id", "mode"), VARIANTS)
+def test_seeded_reset_and_step_are_deterministic_and_resets_randomise(env_id, mode):
+    runs = []
+    for _ in range(2):
+        env = _make(env_id, mode)
+        env.action_space.seed(3)
+        first, _ = env.reset(seed=11)
+        trace = [first]
+        for _ in range(5):
+            trace.append(env.step(env.action_space.sample())[0])
+        runs.append(trace)
+        other, _ = env.reset(seed=12)
+        env.close()
+    for a, b in zip(*runs):
+        for key in a.keys() if isinstance(a, dict) else [None]:
+            np.testing.assert_array_equal(a[key] if key else a, b[key] if key else b)
+    first_obs = runs[0][0]["observation"] if isinstance(first_obs := runs[0][0], dict) else runs[0][0]
+    other_obs = other["observation"] if isinstance(other, dict) else other
+    assert not np.allclose(first_obs, other_obs)
+
+
+@pytest.mark.parametrize(("env_id", "mode"), VARIANTS)
+def test_reward_terms_sum_to_the_reward_and_observations_stay_in_bounds(env_id, mode):
+    env = _make(env_id, mode)
+    obs, _ = env.reset(seed=0)
+    env.action_space.seed(0)
+    for _ in range(20):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert isinstance(reward, float)
+        terms = [v for k, v in info.items() if k.startswith("reward_")]
+        assert reward == pytest.approx(sum(terms), abs=1e-9)
+        assert env.observation_space.contains(obs)
+        if terminated or truncated:
+            obs, _ = env.reset()
+    env.close()
+
+
+def test_her_compute_reward_on_a_batch_equals_the_step_rewards():
+    env = _make("MagBot/PickPlace-v0", "gripper", flip=True)
+    expert = expert_for(env)
+    obs, _ = env.reset(seed=1)
+    expert.reset()
+    achieved, desired, infos, step_rewards = [], [], [], []
+    for _ in range(64):
+        obs, reward, terminated, truncated, info = env.step(expert(obs))
+        achieved.append(obs["achieved_goal"])
+        desired.append(obs["desired_goal"])
+        infos.append(info)
+        step_rewards.append(reward)
+    batch = env.unwrapped.compute_reward(np.array(achieved), np.array(desired), np.array(infos))
+    assert batch.shape == (64,)
+    np.testing.assert_allclose(batch, step_rewards, atol=1e-12)
+    relabelled = env.unwrapped.compute_reward(np.array(achieved), np.array(achieved), np.array(infos))
+    assert relabelled.shape == (64,) and (relabelled >= batch - 1e-9).all()
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_rgb_array_frame_has_the_right_shape_and_is_not_blank(env_id):
+    env = gym.make(env_id, render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+    assert frame.std() > 10
+    env.close()
+
+
+def test_bad_input_gives_clear_errors():
+    env = _make("MagBot/Reach-v0", "gripper")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="NaN or inf"):
+        env.step(np.array([0.0, np.nan, 0.0]))
+    with pytest.raises(ValueError, match=r"action must have shape \(3,\)"):
+        env.step(np.zeros(4))
+    env.step(np.array([5.0, -5.0, 0.0]))  # outside [-1, 1]: clipped, not an error
+    with pytest.raises(ValueError, match="unknown action_mode 'joints'"):
+        gym.make("MagBot/Reach-v0", action_mode="joints")
+    with pytest.raises(TypeError, match=r"no option \['colour'\].*task options.*environment options"):
+        gym.make("MagBot/Reach-v0", colour="red")
+    with pytest.raises(ValueError, match="unknown axes"):
+        gym.make("MagBot/Reach-v0", axes=("x", "roll"))
+
+
+def _success_rate(env_id, mode, episodes, **kwargs):
+    env = _make(env_id, mode, **kwargs)
+    expert = expert_for(env)
+    successes = 0
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=1000 + episode)
+        expert.reset()
+        while True:
+            obs, _, terminated, truncated, info = env.step(expert(obs))
+            if terminated or truncated:
+                break
+        successes += info["is_success"]
+    env.close()
+    return successes / episodes
+
+
+@pytest.mark.parametrize(
+    ("env_id", "mode", "kwargs", "required"),
+    [
+        ("MagBot/Reach-v0", "gripper", {}, 0.95),
+        ("MagBot/Reach-v0", "movers", {}, 0.95),
+        ("MagBot/PickPlace-v0", "gripper", {}, 0.95),
+        ("MagBot/PickPlace-v0", "gripper", {"flip": True}, 0.95),
+    ],
+    ids=["reach-gripper", "reach-movers", "pickplace", "pickplace-flip"],
+)
+def test_scripted_expert_solves_the_task(env_id, mode, kwargs, required):
+    assert _success_rate(env_id, mode, 50, **kwargs) >= required
