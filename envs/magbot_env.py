@@ -14,46 +14,16 @@ import numpy as np
 from magbot_rl.constants import GEOMETRY
 from magbot_rl.kinematics import (
     POSE_FIELDS,
-    check_workspace,
     forward_kinematics,
     inverse_kinematics,
     mover_distances,
 )
 from magbot_rl.simulation import Simulation
-from magbot_rl.tasks import SAFE_MOVER_SIZE_M, Task
+from magbot_rl.tasks import TRACKING_MARGIN_M, Task
 
 GRIPPER_STEP = dict(zip(POSE_FIELDS, (0.02, 0.02, 0.02, 0.1, 0.1, 0.1, 0.002)))  # full action per 40 ms step
 MOVER_STEP = np.array([0.02, 0.02, 1.0])  # full action per step for a mover's x, y (m) and gamma (rad)
 ACTION_MODES = ("gripper", "movers")
-_BISECTIONS = 8
-
-
-def _project_pose(previous: np.ndarray, candidate: np.ndarray, single_track: bool, sim: Simulation) -> np.ndarray:
-    """The reachable pose closest to ``candidate`` on the segment from the reachable ``previous``.
-
-    Box limits (alpha, finger opening, platform height) are clipped first; the rest (tiles, overlap, finger tips
-    above the tiles) by bisection along the segment.
-    """
-    g, z_m = GEOMETRY, sim.scene.z_m
-    pose = candidate.copy()
-    pose[3] = np.clip(pose[3], g.alpha_min_rad, g.alpha_max_rad)
-    pose[6] = np.clip(pose[6], 0.0, g.finger_opening_max_m)
-    z_p = np.clip(pose[2] - g.n * np.cos(pose[3]) - z_m, g.z_p_min, g.z_p_max)
-    pose[2] = z_p + g.n * np.cos(pose[3]) + z_m
-
-    def valid(p: np.ndarray) -> bool:
-        return int(check_workspace(p, single_track, sim.scene.layout, z_m, mover_size_m=SAFE_MOVER_SIZE_M)) == 0
-
-    if valid(pose):
-        return pose
-    good, bad = 0.0, 1.0
-    for _ in range(_BISECTIONS):
-        middle = 0.5 * (good + bad)
-        if valid(previous + middle * (pose - previous)):
-            good = middle
-        else:
-            bad = middle
-    return previous + good * (pose - previous)
 
 
 class MagBotEnv(gym.Env):
@@ -87,7 +57,7 @@ class MagBotEnv(gym.Env):
         if unknown or not self.axes:
             raise ValueError(f"unknown axes {unknown}; choose a non-empty subset of {list(POSE_FIELDS)}")
         self.render_mode, self._size = render_mode, (height, width)
-        self.sim = Simulation(self.task.scene())
+        self.sim = Simulation(self.task.scene(), workspace_margin_m=TRACKING_MARGIN_M)
         self._axis_index = np.array([POSE_FIELDS.index(a) for a in self.axes])
         self._axis_step = np.array([GRIPPER_STEP[a] for a in self.axes])
         n_action = len(self.axes) + self.task.needs_mode_switch if action_mode == "gripper" else 9
@@ -158,28 +128,20 @@ class MagBotEnv(gym.Env):
         """Command the action; returns how far it had to be projected onto the reachable set."""
         sim = self.sim
         if self.action_mode == "gripper":
-            current = sim.gripper_setpoint()
-            single_track = sim.single_track()
-            if self.task.needs_mode_switch:
-                single_track = bool(action[-1] > 0)
-            candidate = current.copy()
+            candidate = sim.gripper_target()
             candidate[self._axis_index] += action[: len(self.axes)] * self._axis_step
-            target = _project_pose(current, candidate, sim.single_track(), sim)
-            projection = float(np.linalg.norm(candidate - target))
-            if single_track != sim.single_track():
-                try:
-                    sim.command_gripper(target, single_track)
-                    return projection
-                except ValueError:  # raising the platform here would leave the tiles: stay in this mode
-                    projection += 1.0
-            sim.command_gripper(target)
-            return projection
+            single_track = bool(action[-1] > 0) if self.task.needs_mode_switch else None
+            refused = 0.0
+            try:
+                target = sim.command_gripper(candidate, single_track, project=True)
+            except ValueError:  # raising the platform to switch modes would leave the tiles here: stay
+                target, refused = sim.command_gripper(candidate, project=True), 1.0
+            return float(np.linalg.norm(candidate - target)) + refused
         proposed = sim.mover_setpoints()[:3] + action.reshape(3, 3) * MOVER_STEP
-        target = _project_pose(sim.gripper_setpoint(), _feasible_pose(proposed, sim), sim.single_track(), sim)
-        feasible = inverse_kinematics(target, sim.scene.z_m, sim.single_track())
         # The feasible mover targets are reached along the linkage's own path (the generator interpolates the
         # pose they stand for), so the movers never pull the mechanism apart on the way.
-        sim.command_gripper(target)
+        target = sim.command_gripper(_feasible_pose(proposed, sim), project=True)
+        feasible = inverse_kinematics(target, sim.scene.z_m, sim.single_track())
         planar, yaw = np.linalg.norm((proposed - feasible)[:, :2]), np.linalg.norm(proposed[:, 2] - feasible[:, 2])
         return float(planar + 0.01 * yaw)
 

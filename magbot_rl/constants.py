@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -31,6 +34,13 @@ class MagBotGeometry:
     alpha_max_rad: float = 0.0  # gripper pointing up
     finger_tip_length_m: float = 0.009  # how far the pads reach past the gripper point along the approach axis
     tile_clearance_m: float = 0.002  # smallest allowed gap between finger tips and the tile surface
+
+    @functools.cached_property
+    def yaw_matrix(self) -> np.ndarray:
+        """``(4, 3)``: mover yaws (movers 1..3) = (alpha, beta, gamma, f) @ this (SPEC §4)."""
+        return np.array(
+            [[-self.s1, self.s2, 1.0], [-self.s1, -self.s2, 0.0], [1.0, 1.0, 1.0], [0.0, 0.0, self.s3_rad_per_m]]
+        )
 
     @property
     def z_p_min(self) -> float:

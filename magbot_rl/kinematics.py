@@ -7,7 +7,6 @@ A gripper pose is ``(x, y, z, alpha, beta, gamma, finger_opening)`` in metres an
 from __future__ import annotations
 
 import enum
-import functools
 
 import numpy as np
 
@@ -26,6 +25,8 @@ def require_finite(array: np.ndarray, name: str, fields: tuple[str, ...]) -> np.
     array = np.asarray(array, dtype=float)
     if array.ndim == 0 or array.shape[-1] != len(fields):
         raise ValueError(f"{name} must have shape (..., {len(fields)}) with fields {fields}, got {array.shape}")
+    if np.isfinite(array).all():
+        return array
     bad = np.argwhere(~np.isfinite(array))
     if len(bad):
         entries = [f"{name}[{', '.join(map(str, index[:-1]))}].{fields[index[-1]]}" for index in bad[:8]]
@@ -85,14 +86,8 @@ def _movers_from_platform(
     out = reach[..., None] + d3[..., None] * (0.0, 0.0, 1.0)
     x = pose[..., 0, None] + out * sin + along * cos
     y = pose[..., 1, None] - out * cos + along * sin
-    yaw = pose[..., 3:7] @ _yaw_matrix(g)
+    yaw = pose[..., 3:7] @ g.yaw_matrix
     return np.stack([x, y, yaw], axis=-1)
-
-
-@functools.lru_cache(maxsize=4)
-def _yaw_matrix(g: MagBotGeometry) -> np.ndarray:
-    """``(4, 3)``: mover yaws = (alpha, beta, gamma, f) @ this (SPEC §4)."""
-    return np.array([[-g.s1, g.s2, 1.0], [-g.s1, -g.s2, 0.0], [1.0, 1.0, 1.0], [0.0, 0.0, g.s3_rad_per_m]])
 
 
 def to_platform_coordinates(
@@ -259,26 +254,25 @@ def check_workspace(
     g = geometry
     pose = require_finite(pose, "pose", POSE_FIELDS)
     z_p = platform_height(pose, z_m, g)
-    flags = np.zeros(pose.shape[:-1], dtype=int)
     height_bad = (z_p < g.z_p_min - HEIGHT_TOLERANCE_M) | (z_p > g.z_p_max + HEIGHT_TOLERANCE_M)
-    flags |= np.where(height_bad, Limit.PLATFORM_HEIGHT, 0)
+    flags = height_bad * int(Limit.PLATFORM_HEIGHT)
     alpha, f = pose[..., 3], pose[..., 6]
-    alpha_bad = (alpha < g.alpha_min_rad - _TOLERANCE) | (alpha > g.alpha_max_rad + _TOLERANCE)
-    flags |= np.where(alpha_bad, Limit.ALPHA, 0)
-    f_bad = (f < -_TOLERANCE) | (f > g.finger_opening_max_m + _TOLERANCE)
-    flags |= np.where(f_bad, Limit.FINGER_OPENING, 0)
+    flags |= ((alpha < g.alpha_min_rad - _TOLERANCE) | (alpha > g.alpha_max_rad + _TOLERANCE)) * int(Limit.ALPHA)
+    flags |= ((f < -_TOLERANCE) | (f > g.finger_opening_max_m + _TOLERANCE)) * int(Limit.FINGER_OPENING)
     too_low = pose[..., 2] < lowest_safe_gripper_height(z_p, z_m, g) - _TOLERANCE
-    flags |= np.where(too_low, Limit.GRIPPER_TOO_LOW, 0)
+    flags |= too_low * int(Limit.GRIPPER_TOO_LOW)
     movers = _movers_from_platform(pose, np.clip(z_p, g.z_p_min, g.z_p_max), single_track, z_m, g)
-    overlap = np.zeros(pose.shape[:-1], dtype=bool)
-    for a, b in ((0, 1), (0, 2), (1, 2)):
-        overlap |= squares_overlap(
-            movers[..., a, :2], movers[..., a, 2], movers[..., b, :2], movers[..., b, 2], mover_size_m
-        )
-    flags |= np.where(overlap, Limit.MOVER_OVERLAP, 0)
+    gaps = np.linalg.norm(movers[..., [0, 0, 1], :2] - movers[..., [1, 2, 2], :2], axis=-1)
+    if gaps.min() < mover_size_m * np.sqrt(2):  # centres further apart than two half-diagonals never overlap
+        overlap = np.zeros(pose.shape[:-1], dtype=bool)
+        for a, b in ((0, 1), (0, 2), (1, 2)):
+            overlap |= squares_overlap(
+                movers[..., a, :2], movers[..., a, 2], movers[..., b, :2], movers[..., b, 2], mover_size_m
+            )
+        flags |= overlap * int(Limit.MOVER_OVERLAP)
     if layout is not None:
-        on_tiles = layout.footprint_on_tiles(movers[..., :2], movers[..., 2], mover_size_m).all(axis=-1)
-        flags |= np.where(on_tiles, 0, Limit.OFF_TILES)
+        on_tiles = layout.footprints_on_tiles(movers[..., 0], movers[..., 1], movers[..., 2], mover_size_m)
+        flags |= ~on_tiles.all(axis=-1) * int(Limit.OFF_TILES)
     return flags
 
 

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from magbot_rl.constants import GEOMETRY
+from magbot_rl.constants import GEOMETRY, MOVER
 from magbot_rl.control import ChannelKind, Channels, MotionLimits, plan_period
 from magbot_rl.kinematics import (
     MOVER_FIELDS,
@@ -40,6 +40,7 @@ from magbot_rl.scene import (
 )
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_BISECTIONS = 8  # halvings when projecting a command onto the reachable workspace
 _SETTLED_DISTANCE = 1e-9  # set-point distance (channel units) at which a mode switch's raise phase is done
 # Pose set-points in platform coordinates (x, y, z_p, alpha, beta, gamma, f) never leave these ranges.
 _PLATFORM_LOWER = np.array([-np.inf, -np.inf, GEOMETRY.z_p_min, GEOMETRY.alpha_min_rad, -np.inf, -np.inf, 0.0])
@@ -174,7 +175,8 @@ class Simulation:
     """Three-mover Gripper MagBots (and free movers) on a tile layout, driven through the set-point generator.
 
     ``control_period_s`` must be a whole number of 1 ms physics steps. Commands take effect at the next
-    :meth:`step`; each step advances whole control periods.
+    :meth:`step`; each step advances whole control periods. ``workspace_margin_m`` keeps commanded movers that
+    far from the edges of the tiles (room for tracking error).
     """
 
     def __init__(
@@ -183,9 +185,11 @@ class Simulation:
         control_period_s: float = 0.04,
         limits: MotionLimits | None = None,
         seed: int | None = None,
+        workspace_margin_m: float = 0.0,
     ) -> None:
         self.scene = scene if scene is not None else SceneConfig()
         self.limits = limits if limits is not None else MotionLimits()
+        self.workspace_margin_m = float(workspace_margin_m)  # commands keep movers this far inside the tiles
         self.model = build_model(self.scene)
         self.data = mujoco.MjData(self.model)
         steps = control_period_s / self.model.opt.timestep
@@ -265,6 +269,7 @@ class Simulation:
         self._last_plan = np.repeat(movers[None], self.steps_per_period + 1, axis=0)
         self._hold_controls()
         mujoco.mj_forward(self.model, self.data)
+        self._measured: dict = {}  # measurements of the current state, cleared whenever it changes
         self.last_collisions = Collisions()
 
     def _hold_controls(self) -> None:
@@ -274,12 +279,40 @@ class Simulation:
             ctrl[act[:, 2]] = self.scene.z_m  # flight altitude and level movers never change
             ctrl[act[:, 3]] = ctrl[act[:, 4]] = 0.0
 
-    def command_gripper(self, pose: np.ndarray, single_track: bool | None = None, magbot: int = 0) -> None:
+    def _workspace_flags(self, pose: np.ndarray, single_track: bool) -> int:
+        size = MOVER.mover_size_m + 2 * self.workspace_margin_m
+        return int(check_workspace(pose, single_track, self.scene.layout, self.scene.z_m, mover_size_m=size))
+
+    def _project(self, previous: np.ndarray, candidate: np.ndarray, single_track: bool) -> np.ndarray:
+        """The reachable pose closest to ``candidate`` on the segment from the reachable ``previous``: box limits
+        (alpha, finger opening, platform height) are clipped, the rest (tiles, finger tips) found by bisection."""
+        g, z_m = GEOMETRY, self.scene.z_m
+        pose = candidate.copy()
+        pose[3] = min(max(pose[3], g.alpha_min_rad), g.alpha_max_rad)
+        pose[6] = min(max(pose[6], 0.0), g.finger_opening_max_m)
+        z_p = min(max(pose[2] - g.n * np.cos(pose[3]) - z_m, g.z_p_min), g.z_p_max)
+        pose[2] = z_p + g.n * np.cos(pose[3]) + z_m
+        if not self._workspace_flags(pose, single_track):
+            return pose
+        good, bad = 0.0, 1.0
+        for _ in range(_BISECTIONS):
+            middle = 0.5 * (good + bad)
+            if self._workspace_flags(previous + middle * (pose - previous), single_track):
+                bad = middle
+            else:
+                good = middle
+        return previous + good * (pose - previous)
+
+    def command_gripper(
+        self, pose: np.ndarray, single_track: bool | None = None, magbot: int = 0, project: bool = False
+    ) -> np.ndarray:
         """Send MagBot ``magbot``'s gripper towards ``pose`` (7,) through the IK, in mode ``single_track``.
 
         ``None`` keeps the current mode. Asking for the other mode first raises the platform to its top height
         (where linkage k3 is vertical and the modes meet) with the rest of the pose held, then carries on in
-        the new mode. Raises ``ValueError`` for non-finite or unreachable poses, naming the limits broken.
+        the new mode. An unreachable pose raises ``ValueError`` naming the limits broken, or with ``project``
+        is replaced by the reachable pose nearest to it on the way from the current target. Returns the pose
+        commanded.
         """
         pose = require_finite(pose, "pose", POSE_FIELDS).reshape(7)
         if self._raw[magbot]:
@@ -287,22 +320,28 @@ class Simulation:
         channel = self._magbot_channels[magbot]
         current = bool(channel.single_track[0])
         mode = current if single_track is None else bool(single_track)
-        flags = int(check_workspace(pose, mode, self.scene.layout, self.scene.z_m))
+        if project:
+            target = self.gripper_target(magbot)
+            pose = self._project(target, pose, current)
+            if self._workspace_flags(pose, mode):  # nothing reachable on the way (it started off the workspace)
+                pose, mode = target, current
+        flags = self._workspace_flags(pose, mode)
         if flags:
             raise ValueError(f"gripper pose {pose.tolist()} is unreachable: it breaks {describe_limits(flags)}")
         coords = to_platform_coordinates(pose, self.scene.z_m)
         if mode == current:
             channel.target[0], self._pending[magbot] = coords, None
-            return
+            return pose
         raised = channel.q[0].copy()
         raised[2] = GEOMETRY.z_p_max
         raised_pose = from_platform_coordinates(raised, self.scene.z_m)
-        flags = int(check_workspace(raised_pose, current, self.scene.layout, self.scene.z_m))
+        flags = self._workspace_flags(raised_pose, current)
         if flags:
             raise ValueError(
                 f"cannot switch mode here: the raised pose {raised_pose.tolist()} breaks {describe_limits(flags)}"
             )
         channel.target[0], self._pending[magbot] = raised, (coords, mode)
+        return pose
 
     def command_movers(self, targets: np.ndarray, movers: list[int] | None = None) -> None:
         """Send movers to raw (x, y, gamma) targets ``(k, 3)``; ``movers`` lists their indices (default: all).
@@ -391,6 +430,7 @@ class Simulation:
             seen = seen.union(found) if found else seen
         self.data.ctrl[:] = self._ctrl[0, -1]
         mujoco.mj_kinematics(self.model, self.data)
+        self._measured.clear()
         self.last_collisions = seen
         return seen
 
@@ -451,12 +491,14 @@ class Simulation:
         self.data.qpos[adr : adr + 7] = [*position, *(quat / np.linalg.norm(quat))]
         self.data.qvel[dof : dof + 6] = 0.0
         mujoco.mj_forward(self.model, self.data)
+        self._measured.clear()
 
     def move_pedestal(self, centre_xy_m: np.ndarray, pedestal: int = 0) -> None:
         """Move a pedestal's footprint centre (m); its size and height stay as built."""
         centre = require_finite(np.asarray(centre_xy_m, dtype=float), "centre_xy_m", ("x", "y"))
         self.model.body(f"pedestal{pedestal}/pedestal").pos[:2] = centre
         mujoco.mj_forward(self.model, self.data)
+        self._measured.clear()
 
     def pad_contacts(self, magbot: int = 0, cube: int = 0) -> tuple[bool, bool]:
         """Whether the left and right pad touched the cube in the last control period."""
@@ -491,6 +533,12 @@ class Simulation:
         """Current (x, y, gamma) set-points of all movers ``(n_movers, 3)``."""
         return self._mover_q.copy()
 
+    def gripper_target(self, magbot: int = 0) -> np.ndarray:
+        """The gripper pose ``(7,)`` last commanded (the final one of a mode switch under way)."""
+        pending = self._pending[magbot]
+        coords = pending[0] if pending is not None else self._magbot_channels[magbot].target[0]
+        return from_platform_coordinates(coords, self.scene.z_m)
+
     def gripper_setpoint(self, magbot: int = 0) -> np.ndarray:
         """Current set-point pose ``(7,)`` of a MagBot's gripper."""
         return from_platform_coordinates(self._magbot_channels[magbot].q[0], self.scene.z_m)
@@ -514,6 +562,12 @@ class Simulation:
 
         gamma is the platform heading; angles are given on the turn nearest the set-point's.
         """
+        cached = self._measured.get(("gripper", magbot))
+        if cached is None:
+            cached = self._measured[("gripper", magbot)] = self._measure_gripper(magbot)
+        return cached.copy()
+
+    def _measure_gripper(self, magbot: int) -> np.ndarray:
         site = self._index.gripper_site[magbot]
         platform_x = self.data.xmat[self._index.platform_body[magbot]].reshape(3, 3)[:, 0]
         setpoint = self._magbot_channels[magbot].q[0]

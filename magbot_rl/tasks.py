@@ -15,14 +15,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from magbot_rl import rewards
-from magbot_rl.constants import GEOMETRY
+from magbot_rl.constants import GEOMETRY, MOVER
 from magbot_rl.kinematics import check_workspace, sample_reachable_poses
 from magbot_rl.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig
 from magbot_rl.simulation import Collisions, Simulation
 
 CUBE_HALF_M = 0.008
-# Footprint the tasks keep on the tiles: the mover plus 2 mm on every side for tracking error.
-SAFE_MOVER_SIZE_M = 0.155 + 0.004
+# Tasks keep movers this far inside the tiles, room for their tracking error.
+TRACKING_MARGIN_M = 0.002
+SAFE_MOVER_SIZE_M = MOVER.mover_size_m + 2 * TRACKING_MARGIN_M
 COLLISION_KINDS = ("mover_mover", "mover_off_tiles", "magbot_tiles", "magbot_objects")
 
 

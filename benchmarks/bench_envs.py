@@ -1,0 +1,75 @@
+"""Speed of the environments: ``env.step`` versus the raw physics it contains.
+
+Each environment runs its scripted expert for whole episodes; then every episode's physics is replayed from its
+own start state with plain ``mj_step`` and the very controls the environment applied, one step at a time.
+Run: ``MUJOCO_GL=egl python benchmarks/bench_envs.py [--repeats 5] [--steps 400]``; medians over the repeats.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import envs
+from magbot_rl.scripted import expert_for
+
+SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+def measure(env_id: str, mode: str, n_steps: int, seed: int) -> tuple[float, float]:
+    """Seconds per env step, and per the same 40 physics steps replayed raw."""
+    env = gym.make(env_id, action_mode=mode)
+    sim = env.unwrapped.sim
+    expert = expert_for(env)
+    episodes, env_seconds = [], 0.0
+    obs, _ = env.reset(seed=seed)
+    expert.reset()
+    start, controls = np.zeros(mujoco.mj_stateSize(sim.model, SPEC)), []
+    mujoco.mj_getState(sim.model, sim.data, start, SPEC)
+    for step in range(n_steps):
+        action = expert(obs)
+        begin = time.perf_counter()
+        obs, _, terminated, truncated, _ = env.step(action)
+        env_seconds += time.perf_counter() - begin
+        controls.append(sim.last_controls())
+        if terminated or truncated or step == n_steps - 1:
+            episodes.append((start.copy(), np.concatenate(controls)))
+            obs, _ = env.reset(seed=seed + step + 1)
+            expert.reset()
+            mujoco.mj_getState(sim.model, sim.data, start, SPEC)
+            controls = []
+    raw_seconds = 0.0
+    for state, episode_controls in episodes:
+        mujoco.mj_setState(sim.model, sim.data, state, SPEC)
+        begin = time.perf_counter()
+        for ctrl in episode_controls:
+            sim.data.ctrl[:] = ctrl
+            mujoco.mj_step(sim.model, sim.data)
+        raw_seconds += time.perf_counter() - begin
+    env.close()
+    return env_seconds / n_steps, raw_seconds / n_steps
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--steps", type=int, default=400, help="env steps per run")
+    args = parser.parse_args()
+    print(f"{'environment':28s} {'actions':8s} {'env step ms':>12s} {'raw physics ms':>15s} {'ratio':>7s}")
+    for task in envs.TASKS:
+        for mode in ("gripper", "movers"):
+            runs = [measure(task.name, mode, args.steps, seed=100 * r) for r in range(args.repeats)]
+            env_ms = statistics.median(r[0] for r in runs) * 1e3
+            raw_ms = statistics.median(r[1] for r in runs) * 1e3
+            ratio = statistics.median(r[0] / r[1] for r in runs)
+            print(f"{task.name:28s} {mode:8s} {env_ms:12.3f} {raw_ms:15.3f} {ratio:7.3f}")
+    print("ratio = env step / raw physics of the same 40 steps (median of per-run ratios; target <= 1.3)")
+
+
+if __name__ == "__main__":
+    main()
