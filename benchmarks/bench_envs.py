@@ -18,7 +18,7 @@ import numpy as np
 import envs
 from magbot_rl.scripted import expert_for
 
-SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+SPEC = mujoco.mjtState.mjSTATE_INTEGRATION  # full physics state plus the solver warm start
 
 
 def measure(env_id: str, mode: str, n_steps: int, seed: int) -> tuple[float, float]:
@@ -31,6 +31,7 @@ def measure(env_id: str, mode: str, n_steps: int, seed: int) -> tuple[float, flo
     expert.reset()
     start, controls = np.zeros(mujoco.mj_stateSize(sim.model, SPEC)), []
     mujoco.mj_getState(sim.model, sim.data, start, SPEC)
+    body_pos = sim.model.body_pos.copy()  # resets may move static bodies (pedestals)
     for step in range(n_steps):
         action = expert(obs)
         begin = time.perf_counter()
@@ -38,19 +39,24 @@ def measure(env_id: str, mode: str, n_steps: int, seed: int) -> tuple[float, flo
         env_seconds += time.perf_counter() - begin
         controls.append(sim.last_controls())
         if terminated or truncated or step == n_steps - 1:
-            episodes.append((start.copy(), np.concatenate(controls)))
+            episodes.append((start.copy(), body_pos, np.concatenate(controls), sim.data.qpos.copy()))
             obs, _ = env.reset(seed=seed + step + 1)
             expert.reset()
             mujoco.mj_getState(sim.model, sim.data, start, SPEC)
-            controls = []
+            body_pos, controls = sim.model.body_pos.copy(), []
     raw_seconds = 0.0
-    for state, episode_controls in episodes:
+    worst = 0.0
+    for state, body_pos, episode_controls, final_qpos in episodes:
+        sim.model.body_pos[:] = body_pos
         mujoco.mj_setState(sim.model, sim.data, state, SPEC)
         begin = time.perf_counter()
         for ctrl in episode_controls:
             sim.data.ctrl[:] = ctrl
             mujoco.mj_step(sim.model, sim.data)
         raw_seconds += time.perf_counter() - begin
+        worst = max(worst, np.abs(sim.data.qpos - final_qpos).max())
+    if worst > 1e-6:
+        print(f"warning: the replay of {env_id} drifted from the environment's run by {worst:.2e}")
     env.close()
     return env_seconds / n_steps, raw_seconds / n_steps
 
@@ -60,6 +66,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--steps", type=int, default=400, help="env steps per run")
     args = parser.parse_args()
+    measure(envs.TASKS[0].name, "gripper", 20, seed=0)  # warm up: load the compiled set-point generator
     print(f"{'environment':28s} {'actions':8s} {'env step ms':>12s} {'raw physics ms':>15s} {'ratio':>7s}")
     for task in envs.TASKS:
         for mode in ("gripper", "movers"):

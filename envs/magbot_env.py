@@ -12,18 +12,15 @@ import mujoco
 import numpy as np
 
 from magbot_rl.constants import GEOMETRY
-from magbot_rl.kinematics import (
-    POSE_FIELDS,
-    forward_kinematics,
-    inverse_kinematics,
-    mover_distances,
-)
+from magbot_rl.control import ChannelKind, map_points
+from magbot_rl.kinematics import POSE_FIELDS, forward_kinematics, mover_distances, to_platform_coordinates
 from magbot_rl.simulation import Simulation
 from magbot_rl.tasks import TRACKING_MARGIN_M, Task
 
 GRIPPER_STEP = dict(zip(POSE_FIELDS, (0.02, 0.02, 0.02, 0.1, 0.1, 0.1, 0.002)))  # full action per 40 ms step
 MOVER_STEP = np.array([0.02, 0.02, 1.0])  # full action per step for a mover's x, y (m) and gamma (rad)
 ACTION_MODES = ("gripper", "movers")
+_D12_RANGE_M = tuple(mover_distances(np.array([GEOMETRY.z_p_max, GEOMETRY.z_p_min]))[0])  # the linkage's reach
 
 
 class MagBotEnv(gym.Env):
@@ -96,9 +93,8 @@ class MagBotEnv(gym.Env):
         movers = sim.mover_poses()[:3]
         heading = pose[5]
         cos, sin = np.cos(heading), np.sin(heading)
-        centre = movers[:2, :2].mean(axis=0)
-        offset = movers[:, :2] - centre
-        local = np.stack([offset @ [cos, sin], offset @ [-sin, cos]], axis=-1)  # (3, 2) in the platform frame
+        offset = movers[:, :2] - 0.5 * (movers[0, :2] + movers[1, :2])
+        local = offset @ np.array([[cos, -sin], [sin, cos]])  # (3, 2) in the platform frame
         yaw = movers[:, 5] - heading
         relative = np.concatenate([local, np.cos(yaw)[:, None], np.sin(yaw)[:, None]], axis=-1).ravel()
         return np.concatenate(
@@ -141,7 +137,9 @@ class MagBotEnv(gym.Env):
         # The feasible mover targets are reached along the linkage's own path (the generator interpolates the
         # pose they stand for), so the movers never pull the mechanism apart on the way.
         target = sim.command_gripper(_feasible_pose(proposed, sim), project=True)
-        feasible = inverse_kinematics(target, sim.scene.z_m, sim.single_track())
+        feasible = map_points(
+            ChannelKind.MAGBOT, to_platform_coordinates(target[None], sim.scene.z_m), sim.single_track()
+        )[0]
         planar, yaw = np.linalg.norm((proposed - feasible)[:, :2]), np.linalg.norm(proposed[:, 2] - feasible[:, 2])
         return float(planar + 0.01 * yaw)
 
@@ -224,7 +222,7 @@ class MagBotGoalEnv(MagBotEnv):
 def _feasible_pose(movers: np.ndarray, sim: Simulation) -> np.ndarray:
     """The gripper pose whose IK is closest to arbitrary mover targets ``(3, 3)``: the mover 1-2 distance is
     clipped into the linkage's range and mover 3 is replaced where the linkage puts it."""
-    d12_min, d12_max = mover_distances(np.array([GEOMETRY.z_p_max, GEOMETRY.z_p_min]))[0]
+    d12_min, d12_max = _D12_RANGE_M
     fixed = movers.copy()
     centre, span = (movers[0, :2] + movers[1, :2]) / 2, movers[1, :2] - movers[0, :2]
     length = np.linalg.norm(span)

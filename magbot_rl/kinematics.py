@@ -7,6 +7,7 @@ A gripper pose is ``(x, y, z, alpha, beta, gamma, finger_opening)`` in metres an
 from __future__ import annotations
 
 import enum
+import functools
 
 import numpy as np
 
@@ -86,8 +87,9 @@ def _movers_from_platform(
     out = reach[..., None] + d3[..., None] * (0.0, 0.0, 1.0)
     x = pose[..., 0, None] + out * sin + along * cos
     y = pose[..., 1, None] - out * cos + along * sin
-    yaw = pose[..., 3:7] @ g.yaw_matrix
-    return np.stack([x, y, yaw], axis=-1)
+    movers = np.empty(x.shape + (3,))
+    movers[..., 0], movers[..., 1], movers[..., 2] = x, y, pose[..., 3:7] @ g.yaw_matrix
+    return movers
 
 
 def to_platform_coordinates(
@@ -254,16 +256,18 @@ def check_workspace(
     g = geometry
     pose = require_finite(pose, "pose", POSE_FIELDS)
     z_p = platform_height(pose, z_m, g)
-    height_bad = (z_p < g.z_p_min - HEIGHT_TOLERANCE_M) | (z_p > g.z_p_max + HEIGHT_TOLERANCE_M)
-    flags = height_bad * int(Limit.PLATFORM_HEIGHT)
-    alpha, f = pose[..., 3], pose[..., 6]
-    flags |= ((alpha < g.alpha_min_rad - _TOLERANCE) | (alpha > g.alpha_max_rad + _TOLERANCE)) * int(Limit.ALPHA)
-    flags |= ((f < -_TOLERANCE) | (f > g.finger_opening_max_m + _TOLERANCE)) * int(Limit.FINGER_OPENING)
-    too_low = pose[..., 2] < lowest_safe_gripper_height(z_p, z_m, g) - _TOLERANCE
-    flags |= too_low * int(Limit.GRIPPER_TOO_LOW)
+    # The box limits at once: platform height, alpha, finger opening, and the gripper's height above its lowest
+    # safe height, each against [low, high]; a broken one adds its flag.
+    values = np.empty(z_p.shape + (4,))
+    values[..., 0], values[..., 1], values[..., 2] = z_p, pose[..., 3], pose[..., 6]
+    values[..., 3] = pose[..., 2] - lowest_safe_gripper_height(z_p, z_m, g)
+    low, high, weights = _box_limits(g)
+    flags = ((values < low) | (values > high)) @ weights
     movers = _movers_from_platform(pose, np.clip(z_p, g.z_p_min, g.z_p_max), single_track, z_m, g)
-    gaps = np.linalg.norm(movers[..., [0, 0, 1], :2] - movers[..., [1, 2, 2], :2], axis=-1)
-    if gaps.min() < mover_size_m * np.sqrt(2):  # centres further apart than two half-diagonals never overlap
+    apart = movers[..., [0, 0, 1], :2] - movers[..., [1, 2, 2], :2]
+    if (apart * apart).sum(
+        -1
+    ).min() < 2 * mover_size_m**2:  # centres further apart than two half-diagonals never overlap
         overlap = np.zeros(pose.shape[:-1], dtype=bool)
         for a, b in ((0, 1), (0, 2), (1, 2)):
             overlap |= squares_overlap(
@@ -274,6 +278,17 @@ def check_workspace(
         on_tiles = layout.footprints_on_tiles(movers[..., 0], movers[..., 1], movers[..., 2], mover_size_m)
         flags |= ~on_tiles.all(axis=-1) * int(Limit.OFF_TILES)
     return flags
+
+
+@functools.lru_cache(maxsize=4)
+def _box_limits(g: MagBotGeometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lower and upper bounds of (z_p, alpha, f, z - lowest safe z) with their tolerances, and their flags."""
+    low = np.array([g.z_p_min - HEIGHT_TOLERANCE_M, g.alpha_min_rad - _TOLERANCE, -_TOLERANCE, -_TOLERANCE])
+    high = np.array(
+        [g.z_p_max + HEIGHT_TOLERANCE_M, g.alpha_max_rad + _TOLERANCE, g.finger_opening_max_m + _TOLERANCE, np.inf]
+    )
+    weights = np.array([Limit.PLATFORM_HEIGHT, Limit.ALPHA, Limit.FINGER_OPENING, Limit.GRIPPER_TOO_LOW], dtype=int)
+    return low, high, weights
 
 
 def describe_limits(flags: int) -> list[str]:

@@ -7,6 +7,7 @@ states, so collisions between control steps are seen.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import mujoco
@@ -160,15 +161,21 @@ def _build_index(model: mujoco.MjModel, config: SceneConfig) -> _Index:
     return index
 
 
-def _rotation_angles(rotation: np.ndarray, heading_rad: float) -> tuple[float, float]:
-    """alpha, beta of R = Rz(gamma) Rx(alpha) Rz(beta) given gamma; well defined also at alpha = 0."""
-    cos, sin = np.cos(heading_rad), np.sin(heading_rad)
-    local = np.array([[cos, sin, 0.0], [-sin, cos, 0.0], [0.0, 0.0, 1.0]]) @ rotation
-    return float(np.arctan2(-local[1, 2], local[2, 2])), float(np.arctan2(-local[0, 1], local[0, 0]))
+def _rotation_angles(rotation: list[list[float]], heading_rad: float) -> tuple[float, float]:
+    """alpha, beta of R = Rz(gamma) Rx(alpha) Rz(beta) given gamma; well defined also at alpha = 0.
+
+    Uses the rows of Rz(-gamma) R that fix them: (Rz(-gamma) R)[1, 2] = -sin(alpha), [2, 2] = cos(alpha),
+    [0, 0] = cos(beta), [0, 1] = -sin(beta). Plain floats: this runs every step.
+    """
+    cos, sin = math.cos(heading_rad), math.sin(heading_rad)
+    (r00, r01, _), (r10, r11, r12), (_, _, r22) = rotation
+    local00, local01 = cos * r00 + sin * r10, cos * r01 + sin * r11
+    local12 = -sin * rotation[0][2] + cos * r12
+    return math.atan2(-local12, r22), math.atan2(-local01, local00)
 
 
 def _nearest_turn(angle: float, reference: float) -> float:
-    return angle + 2 * np.pi * np.round((reference - angle) / (2 * np.pi))
+    return angle + 2 * math.pi * round((reference - angle) / (2 * math.pi))
 
 
 class Simulation:
@@ -283,9 +290,10 @@ class Simulation:
         size = MOVER.mover_size_m + 2 * self.workspace_margin_m
         return int(check_workspace(pose, single_track, self.scene.layout, self.scene.z_m, mover_size_m=size))
 
-    def _project(self, previous: np.ndarray, candidate: np.ndarray, single_track: bool) -> np.ndarray:
+    def _project(self, previous: np.ndarray, candidate: np.ndarray, single_track: bool) -> tuple[np.ndarray, bool]:
         """The reachable pose closest to ``candidate`` on the segment from the reachable ``previous``: box limits
-        (alpha, finger opening, platform height) are clipped, the rest (tiles, finger tips) found by bisection."""
+        (alpha, finger opening, platform height) are clipped, the rest (tiles, finger tips) found by bisection.
+        Also says whether the result is reachable (not so where ``previous`` was not)."""
         g, z_m = GEOMETRY, self.scene.z_m
         pose = candidate.copy()
         pose[3] = min(max(pose[3], g.alpha_min_rad), g.alpha_max_rad)
@@ -293,7 +301,7 @@ class Simulation:
         z_p = min(max(pose[2] - g.n * np.cos(pose[3]) - z_m, g.z_p_min), g.z_p_max)
         pose[2] = z_p + g.n * np.cos(pose[3]) + z_m
         if not self._workspace_flags(pose, single_track):
-            return pose
+            return pose, True
         good, bad = 0.0, 1.0
         for _ in range(_BISECTIONS):
             middle = 0.5 * (good + bad)
@@ -301,7 +309,7 @@ class Simulation:
                 bad = middle
             else:
                 good = middle
-        return previous + good * (pose - previous)
+        return previous + good * (pose - previous), good > 0.0 or not self._workspace_flags(previous, single_track)
 
     def command_gripper(
         self, pose: np.ndarray, single_track: bool | None = None, magbot: int = 0, project: bool = False
@@ -320,12 +328,13 @@ class Simulation:
         channel = self._magbot_channels[magbot]
         current = bool(channel.single_track[0])
         mode = current if single_track is None else bool(single_track)
+        checked = False
         if project:
             target = self.gripper_target(magbot)
-            pose = self._project(target, pose, current)
-            if self._workspace_flags(pose, mode):  # nothing reachable on the way (it started off the workspace)
+            pose, checked = self._project(target, pose, current)
+            if not checked:  # nothing reachable on the way (it started off the workspace): hold
                 pose, mode = target, current
-        flags = self._workspace_flags(pose, mode)
+        flags = 0 if checked and mode == current else self._workspace_flags(pose, mode)
         if flags:
             raise ValueError(f"gripper pose {pose.tolist()} is unreachable: it breaks {describe_limits(flags)}")
         coords = to_platform_coordinates(pose, self.scene.z_m)
@@ -569,19 +578,13 @@ class Simulation:
 
     def _measure_gripper(self, magbot: int) -> np.ndarray:
         site = self._index.gripper_site[magbot]
-        platform_x = self.data.xmat[self._index.platform_body[magbot]].reshape(3, 3)[:, 0]
-        setpoint = self._magbot_channels[magbot].q[0]
-        gamma = _nearest_turn(float(np.arctan2(platform_x[1], platform_x[0])), setpoint[5])
-        alpha, beta = _rotation_angles(self.data.site_xmat[site].reshape(3, 3), gamma)
-        return np.array(
-            [
-                *self.data.site_xpos[site],
-                _nearest_turn(alpha, setpoint[3]),
-                _nearest_turn(beta, setpoint[4]),
-                gamma,
-                self.finger_opening(magbot),
-            ]
-        )
+        platform = self.data.xmat[self._index.platform_body[magbot]]  # row-major: x axis = entries 0, 3, 6
+        setpoint = self._magbot_channels[magbot].q[0].tolist()
+        gamma = _nearest_turn(math.atan2(platform[3], platform[0]), setpoint[5])
+        alpha, beta = _rotation_angles(self.data.site_xmat[site].reshape(3, 3).tolist(), gamma)
+        x, y, z = self.data.site_xpos[site].tolist()
+        alpha, beta = _nearest_turn(alpha, setpoint[3]), _nearest_turn(beta, setpoint[4])
+        return np.array([x, y, z, alpha, beta, gamma, self.finger_opening(magbot)])
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings raised since reset, by name (empty when the physics is healthy)."""
