@@ -1,7 +1,11 @@
 """Shared scenes and helpers for the simulation tests."""
 
-import numpy as np
-import pytest
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering (Mesa EGL), chosen before mujoco loads
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 from magbot_rl.layout import TileLayout
 from magbot_rl.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig
