@@ -5,9 +5,9 @@
 
 import gymnasium as gym
 
-from magbot_rl.tasks import PickPlaceTask, ReachTask
+from magbot_rl.tasks import PickPlaceTask, ReachTask, TransportTask
 
-TASKS = (ReachTask, PickPlaceTask)
+TASKS = (ReachTask, PickPlaceTask, TransportTask)
 
 for _task in TASKS:
     if _task.name not in gym.registry:

@@ -10,7 +10,14 @@ import numpy as np
 
 from magbot_rl.constants import GEOMETRY
 from magbot_rl.kinematics import inverse_kinematics
-from magbot_rl.tasks import GRIP_ABOVE_CENTRE_M, PickPlaceTask, ReachTask
+from magbot_rl.tasks import (
+    GRIP_ABOVE_CENTRE_M,
+    TRANSPORT_GOAL_Y_M,
+    TRANSPORT_START_Y_M,
+    PickPlaceTask,
+    ReachTask,
+    TransportTask,
+)
 
 CLOSED_ON_CUBE_M = 0.010  # commanded opening when gripping: the pads stop on the 16 mm cube and squeeze it
 LIFT_M = 0.03  # off the start pedestal
@@ -102,7 +109,43 @@ class PickPlaceExpert:
         return _action_towards(env, waypoint)
 
 
-EXPERTS = {ReachTask.name: ReachExpert, PickPlaceTask.name: PickPlaceExpert}
+class TransportExpert:
+    """Wait before each lane until its traffic mover will stay clear of the MagBot's width for the crossing,
+    then cross to the next waiting spot; finally move to the goal."""
+
+    CROSSING_S = 1.6  # time the MagBot's movers spend in a lane, from the start of a crossing, with margin
+    BAND_M = 0.345 + 0.0775 + 0.03  # the traffic keeps this far in x from the platform: footprints plus margin
+
+    def __init__(self, env) -> None:
+        self.env = env.unwrapped
+        self.reset()
+
+    def reset(self) -> None:
+        self.lane, self.crossing = 0, False
+
+    def _clear(self, lane: int, x_platform: float) -> bool:
+        task, time_s = self.env.task, self.env.sim.time_s
+        for t in np.arange(0.0, self.CROSSING_S, 0.04):
+            if abs(task.traffic_schedule(time_s + t)[lane, 0] - x_platform) < self.BAND_M:
+                return False
+        return True
+
+    def __call__(self, observation) -> np.ndarray:
+        env, sim = self.env, self.env.sim
+        pose, target = sim.gripper_setpoint(), sim.gripper_target()
+        spots = [TRANSPORT_START_Y_M, 1.163, TRANSPORT_GOAL_Y_M]  # before lane 1, between the lanes, the goal row
+        if self.crossing and abs(pose[1] - spots[self.lane + 1]) < 1e-3:
+            self.lane, self.crossing = self.lane + 1, False
+        if not self.crossing and self.lane < 2 and self._clear(self.lane, pose[0]):
+            self.crossing = True
+        waypoint = target.copy()
+        waypoint[1] = spots[self.lane + 1] if self.crossing else spots[self.lane]
+        if self.lane == 2:
+            waypoint[:2] = env.task.goal[:2]
+        return _action_towards(env, waypoint)
+
+
+EXPERTS = {ReachTask.name: ReachExpert, PickPlaceTask.name: PickPlaceExpert, TransportTask.name: TransportExpert}
 
 
 def expert_for(env):

@@ -41,7 +41,8 @@ from magbot_rl.scene import (
 )
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
-_BISECTIONS = 8  # halvings when projecting a command onto the reachable workspace
+_BISECTIONS = 8
+CUBE_HALF_SIZE_M = 0.008  # halvings when projecting a command onto the reachable workspace
 _SETTLED_DISTANCE = 1e-9  # set-point distance (channel units) at which a mode switch's raise phase is done
 # Pose set-points in platform coordinates (x, y, z_p, alpha, beta, gamma, f) never leave these ranges.
 _PLATFORM_LOWER = np.array([-np.inf, -np.inf, GEOMETRY.z_p_min, GEOMETRY.alpha_min_rad, -np.inf, -np.inf, 0.0])
@@ -223,11 +224,13 @@ class Simulation:
         seed: int | None = None,
         magbot_poses: np.ndarray | None = None,
         randomize: bool = False,
+        free_movers: np.ndarray | None = None,
     ) -> None:
         """Put every body back at its start and stop all motion.
 
         ``seed`` reseeds :attr:`rng`; ``magbot_poses`` ``(n_magbots, 7)`` overrides the scene's start poses;
-        ``randomize`` draws them instead from the reachable workspace with :attr:`rng` (modes as configured).
+        ``randomize`` draws them instead from the reachable workspace with :attr:`rng` (modes as configured);
+        ``free_movers`` ``(n_free, 3)`` overrides the free movers' (x, y, gamma) starts.
         """
         if seed is not None:
             self.rng = np.random.default_rng(seed)
@@ -252,6 +255,11 @@ class Simulation:
                 raise ValueError(f"start pose of MagBot {b} {pose.tolist()} breaks {describe_limits(flags)}")
         mujoco.mj_resetData(self.model, self.data)
         movers = self.scene.initial_movers()
+        if free_movers is not None:
+            free = require_finite(np.atleast_2d(free_movers), "free_movers", MOVER_FIELDS)
+            if free.shape != (len(self.scene.free_movers), 3):
+                raise ValueError(f"free_movers must have shape ({len(self.scene.free_movers)}, 3), got {free.shape}")
+            movers[3 * len(self.scene.magbots) :] = free
         if len(poses):
             movers[: 3 * len(poses)] = inverse_kinematics(poses, self.scene.z_m, np.array(modes)).reshape(-1, 3)
         qpos = self.data.qpos
@@ -499,6 +507,22 @@ class Simulation:
         adr, dof = self._index.cube_qpos[cube], self.model.jnt_dofadr[self.model.joint(f"cube{cube}/cube").id]
         self.data.qpos[adr : adr + 7] = [*position, *(quat / np.linalg.norm(quat))]
         self.data.qvel[dof : dof + 6] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        self._measured.clear()
+
+    def grip_cube(self, cube: int = 0, magbot: int = 0) -> None:
+        """Start with a cube held: put it between the pads of a MagBot at rest, pads pressed onto its faces.
+
+        The cube takes the gripper's orientation; the pads' springs take up the difference between the commanded
+        opening and the cube's 16 mm, so the grip holds from the first step.
+        """
+        rotation = self.gripper_rotation(magbot)
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, rotation.ravel())
+        self.place_cube(self.data.site_xpos[self._index.gripper_site[magbot]], quat, cube)
+        squeeze = max(0.5 * (2 * CUBE_HALF_SIZE_M - self.gripper_target(magbot)[6]), 0.0)
+        for side in ("left", "right"):
+            self.data.qpos[self._index.magbot_joints[magbot][f"pad_{side}"][0]] = squeeze
         mujoco.mj_forward(self.model, self.data)
         self._measured.clear()
 

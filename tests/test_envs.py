@@ -132,8 +132,9 @@ def _success_rate(env_id, mode, episodes, **kwargs):
         ("MagBot/Reach-v0", "movers", {}, 0.95),
         ("MagBot/PickPlace-v0", "gripper", {}, 0.95),
         ("MagBot/PickPlace-v0", "gripper", {"flip": True}, 0.95),
+        ("MagBot/Transport-v0", "gripper", {}, 0.90),
     ],
-    ids=["reach-gripper", "reach-movers", "pickplace", "pickplace-flip"],
+    ids=["reach-gripper", "reach-movers", "pickplace", "pickplace-flip", "transport"],
 )
 def test_scripted_expert_solves_the_task(env_id, mode, kwargs, required):
     assert _success_rate(env_id, mode, 50, **kwargs) >= required
