@@ -5,9 +5,9 @@
 
 import gymnasium as gym
 
-from magbot_rl.tasks import PickPlaceTask, ReachTask, TransportTask
+from magbot_rl.tasks import PickPlaceTask, ReachTask, SingleTrackTask, TransportTask
 
-TASKS = (ReachTask, PickPlaceTask, TransportTask)
+TASKS = (ReachTask, PickPlaceTask, TransportTask, SingleTrackTask)
 
 for _task in TASKS:
     if _task.name not in gym.registry:

@@ -136,7 +136,8 @@ class MagBotEnv(gym.Env):
         proposed = sim.mover_setpoints()[:3] + action.reshape(3, 3) * MOVER_STEP
         # The feasible mover targets are reached along the linkage's own path (the generator interpolates the
         # pose they stand for), so the movers never pull the mechanism apart on the way.
-        target = sim.command_gripper(_feasible_pose(proposed, sim), project=True)
+        pose, mode = _feasible_pose(proposed, sim)
+        target = sim.command_gripper(pose, mode, project=True)
         feasible = map_points(
             ChannelKind.MAGBOT, to_platform_coordinates(target[None], sim.scene.z_m), sim.single_track()
         )[0]
@@ -219,9 +220,13 @@ class MagBotGoalEnv(MagBotEnv):
         return total if batched else float(total[0])
 
 
-def _feasible_pose(movers: np.ndarray, sim: Simulation) -> np.ndarray:
-    """The gripper pose whose IK is closest to arbitrary mover targets ``(3, 3)``: the mover 1-2 distance is
-    clipped into the linkage's range and mover 3 is replaced where the linkage puts it."""
+def _feasible_pose(movers: np.ndarray, sim: Simulation) -> tuple[np.ndarray, bool | None]:
+    """The gripper pose whose IK is closest to arbitrary mover targets ``(3, 3)``, and a mode to switch to.
+
+    The mover 1-2 distance is clipped into the linkage's range and mover 3 is put where the linkage puts it.
+    Mover 3 carried across to the other side (by more than 1 mm) at the platform's top height, where the two
+    modes meet, asks for the other mode; elsewhere the mode stays (``None``).
+    """
     d12_min, d12_max = _D12_RANGE_M
     fixed = movers.copy()
     centre, span = (movers[0, :2] + movers[1, :2]) / 2, movers[1, :2] - movers[0, :2]
@@ -231,5 +236,10 @@ def _feasible_pose(movers: np.ndarray, sim: Simulation) -> np.ndarray:
     half = np.clip(length, d12_min, d12_max) / 2
     fixed[0, :2], fixed[1, :2] = centre - half * direction, centre + half * direction
     fixed[2, :2] = centre  # mover 3's position is implied by the others; FK reads only its yaw
-    pose, _ = forward_kinematics(fixed, sim.scene.z_m, sim.gripper_setpoint()[5])
-    return pose
+    pose, _ = forward_kinematics(fixed, sim.scene.z_m, heading)
+    at_top = half * 2 <= d12_min + 0.004  # within about 2 mm of the top height
+    side = (movers[2, :2] - centre) @ np.array([direction[1], -direction[0]]) - (GEOMETRY.y_b3 + GEOMETRY.y_t3)
+    wanted = None
+    if at_top and abs(side) > 1e-3 and (side < 0) != sim.single_track():
+        wanted = bool(side < 0)
+    return pose, wanted

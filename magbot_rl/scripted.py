@@ -11,11 +11,13 @@ import numpy as np
 from magbot_rl.constants import GEOMETRY
 from magbot_rl.kinematics import inverse_kinematics
 from magbot_rl.tasks import (
+    CORRIDOR_Y_M,
     GRIP_ABOVE_CENTRE_M,
     TRANSPORT_GOAL_Y_M,
     TRANSPORT_START_Y_M,
     PickPlaceTask,
     ReachTask,
+    SingleTrackTask,
     TransportTask,
 )
 
@@ -28,8 +30,11 @@ def _action_towards(env, waypoint: np.ndarray, single_track: bool | None = None)
     """Action moving the set-point towards ``waypoint`` (7,), as far as one step allows."""
     sim = env.sim
     if env.action_mode == "movers":
-        mode = sim.single_track() if single_track is None else single_track
-        movers = inverse_kinematics(waypoint, sim.scene.z_m, mode)
+        if single_track is not None and single_track != sim.single_track():
+            return _mode_switch_by_movers(env, waypoint, single_track)
+        if sim.switching_mode():
+            waypoint = sim.gripper_target()
+        movers = inverse_kinematics(waypoint, sim.scene.z_m, sim.single_track())
         step = (movers - sim.mover_setpoints()[:3]) / env.MOVER_STEP
         return np.clip(step.ravel(), -1.0, 1.0)
     delta = (waypoint - sim.gripper_target())[env._axis_index] / env._axis_step
@@ -38,6 +43,22 @@ def _action_towards(env, waypoint: np.ndarray, single_track: bool | None = None)
         mode = sim.single_track() if single_track is None else single_track
         action = np.append(action, 1.0 if mode else -1.0)
     return action
+
+
+def _mode_switch_by_movers(env, waypoint: np.ndarray, single_track: bool) -> np.ndarray:
+    """With mover actions a mode switch is done by hand: raise the platform to its top height (linkage k3
+    vertical), then carry mover 3 a few millimetres across to the other side."""
+    sim = env.sim
+    top = sim.gripper_setpoint()
+    top[2] = GEOMETRY.z_p_max + sim.scene.z_m + GEOMETRY.n * np.cos(top[3])
+    movers = inverse_kinematics(top, sim.scene.z_m, sim.single_track())
+    z_p = sim.gripper_setpoint()[2] - GEOMETRY.n * np.cos(top[3]) - sim.scene.z_m
+    if z_p >= GEOMETRY.z_p_max - 1e-4:  # at the top: push mover 3 across
+        heading = top[5]
+        inward = np.array([-np.sin(heading), np.cos(heading)])  # from mover 3 towards the platform
+        movers[2, :2] += (0.005 if single_track else -0.005) * inward
+    step = (movers - sim.mover_setpoints()[:3]) / env.MOVER_STEP
+    return np.clip(step.ravel(), -1.0, 1.0)
 
 
 def _close(a: np.ndarray, b: np.ndarray, position_m: float = 1e-3, angle_rad: float = 0.01) -> bool:
@@ -145,7 +166,53 @@ class TransportExpert:
         return _action_towards(env, waypoint)
 
 
-EXPERTS = {ReachTask.name: ReachExpert, PickPlaceTask.name: PickPlaceExpert, TransportTask.name: TransportExpert}
+class SingleTrackExpert:
+    """Switch to single-track mode with the platform low (mover 3 in line), wait at the start while the oncoming
+    mover would meet us in a one-tile corridor, then drive along the corridor line into area B."""
+
+    PASSAGE_S = 7.0  # time to get through, with margin
+
+    def __init__(self, env) -> None:
+        self.env = env.unwrapped
+        self.reset()
+
+    def reset(self) -> None:
+        self.phase = 0
+
+    def _may_go(self) -> bool:
+        task, now = self.env.task, self.env.sim.time_s
+        if task.config.corridor_tiles == 2:
+            return True  # side by side in single-track mode
+        parked = np.allclose(task.oncoming_schedule(now), task.route[-1])
+        return parked or task.depart_s > now + self.PASSAGE_S
+
+    def __call__(self, observation) -> np.ndarray:
+        env, sim = self.env, self.env.sim
+        pose = sim.gripper_setpoint()
+        low_z = GEOMETRY.z_p_min + 0.002 + sim.scene.z_m + GEOMETRY.n  # mover 3 right below the platform
+        start_x, start_y = env.task.route[-1][0], 0.32
+        plan = [
+            np.array([start_x, start_y, low_z, 0.0, 0.0, 0.0, 0.0]),  # 0: single-track, platform low
+            np.array([start_x, start_y, low_z, 0.0, 0.0, 0.0, 0.0]),  # 1: wait for the corridor
+            np.array([start_x, CORRIDOR_Y_M, low_z, 0.0, 0.0, 0.0, 0.0]),  # 2: onto the corridor line
+            np.array([env.task.goal[0] + 0.05, CORRIDOR_Y_M, low_z, 0.0, 0.0, 0.0, 0.0]),  # 3: through
+        ]
+        waypoint = plan[self.phase]
+        arrived = _close(pose, waypoint) and sim.single_track() and not sim.switching_mode()
+        if self.phase == 1:
+            if self._may_go():
+                self.phase = 2
+        elif self.phase < len(plan) - 1 and arrived:
+            self.phase += 1
+        return _action_towards(env, waypoint, single_track=True)
+
+
+EXPERTS = {
+    ReachTask.name: ReachExpert,
+    PickPlaceTask.name: PickPlaceExpert,
+    TransportTask.name: TransportExpert,
+    SingleTrackTask.name: SingleTrackExpert,
+}
 
 
 def expert_for(env):

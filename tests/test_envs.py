@@ -133,8 +133,10 @@ def _success_rate(env_id, mode, episodes, **kwargs):
         ("MagBot/PickPlace-v0", "gripper", {}, 0.95),
         ("MagBot/PickPlace-v0", "gripper", {"flip": True}, 0.95),
         ("MagBot/Transport-v0", "gripper", {}, 0.90),
+        ("MagBot/SingleTrack-v0", "gripper", {}, 0.90),
+        ("MagBot/SingleTrack-v0", "gripper", {"corridor_tiles": 2}, 0.90),
     ],
-    ids=["reach-gripper", "reach-movers", "pickplace", "pickplace-flip", "transport"],
+    ids=["reach-gripper", "reach-movers", "pickplace", "pickplace-flip", "transport", "singletrack-1", "singletrack-2"],
 )
 def test_scripted_expert_solves_the_task(env_id, mode, kwargs, required):
     assert _success_rate(env_id, mode, 50, **kwargs) >= required
