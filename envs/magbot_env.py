@@ -27,7 +27,7 @@ class MagBotEnv(gym.Env):
     """One Gripper MagBot performing a :class:`~magbot_rl.tasks.Task`; one step is one 40 ms control period."""
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
-    MOVER_STEP = MOVER_STEP
+    MOVER_STEP = MOVER_STEP  # what a full mover action moves; with axis_step it lets experts scale their actions
 
     def __init__(
         self,
@@ -55,8 +55,8 @@ class MagBotEnv(gym.Env):
             raise ValueError(f"unknown axes {unknown}; choose a non-empty subset of {list(POSE_FIELDS)}")
         self.render_mode, self._size = render_mode, (height, width)
         self.sim = Simulation(self.task.scene(), workspace_margin_m=TRACKING_MARGIN_M)
-        self._axis_index = np.array([POSE_FIELDS.index(a) for a in self.axes])
-        self._axis_step = np.array([GRIPPER_STEP[a] for a in self.axes])
+        self.axis_index = np.array([POSE_FIELDS.index(a) for a in self.axes])  # the gripper axes acted on
+        self.axis_step = np.array([GRIPPER_STEP[a] for a in self.axes])  # what a full action moves them
         n_action = len(self.axes) + self.task.needs_mode_switch if action_mode == "gripper" else 9
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n_action,), np.float32)
         low, high = self._observation_bounds()
@@ -125,7 +125,7 @@ class MagBotEnv(gym.Env):
         sim = self.sim
         if self.action_mode == "gripper":
             candidate = sim.gripper_target()
-            candidate[self._axis_index] += action[: len(self.axes)] * self._axis_step
+            candidate[self.axis_index] += action[: len(self.axes)] * self.axis_step
             single_track = bool(action[-1] > 0) if self.task.needs_mode_switch else None
             refused = 0.0
             try:

@@ -37,7 +37,7 @@ def _action_towards(env, waypoint: np.ndarray, single_track: bool | None = None)
         movers = inverse_kinematics(waypoint, sim.scene.z_m, sim.single_track())
         step = (movers - sim.mover_setpoints()[:3]) / env.MOVER_STEP
         return np.clip(step.ravel(), -1.0, 1.0)
-    delta = (waypoint - sim.gripper_target())[env._axis_index] / env._axis_step
+    delta = (waypoint - sim.gripper_target())[env.axis_index] / env.axis_step
     action = np.clip(delta, -1.0, 1.0)
     if env.task.needs_mode_switch:
         mode = sim.single_track() if single_track is None else single_track

@@ -89,6 +89,7 @@ class Task:
     goal_conditioned = False  # Dict observations with achieved and desired goals (HER)
     needs_mode_switch = False  # the gripper action gets a mode component (> 0: single-track)
     max_episode_steps = 100
+    goal_size = 3  # length of the goal vector
 
     def __init__(self, **options) -> None:
         fields = {f.name for f in dataclasses.fields(self.config_type)}
@@ -97,8 +98,6 @@ class Task:
             raise TypeError(f"{self.name} has no option {unknown}; task options: {sorted(fields)}")
         self.config = self.config_type(**options)
         self.goal = np.zeros(self.goal_size)
-
-    goal_size = 3
 
     def scene(self) -> SceneConfig:
         raise NotImplementedError
@@ -200,8 +199,10 @@ class ReachTask(Task):
         return np.concatenate([self.goal, self.goal - self.achieved_goal(sim)])
 
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        low = np.concatenate([[-0.5, -0.5, -0.1], -np.ones(self.goal_size - 3), -2 * np.ones(self.goal_size)])
-        return low, -low + np.concatenate([[1.5, 1.5, 0.6], np.zeros(self.goal_size - 3), np.zeros(self.goal_size)])
+        rest = self.goal_size - 3  # rotation and opening parts of the goal
+        low = np.concatenate([[-0.5, -0.5, -0.1], -np.ones(rest), -2 * np.ones(self.goal_size)])
+        high = np.concatenate([[1.5, 1.5, 0.6], np.ones(rest), 2 * np.ones(self.goal_size)])
+        return low, high
 
     def goal_terms(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
         c = self.config
