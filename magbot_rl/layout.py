@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
+import numba
 import numpy as np
 
 from magbot_rl.constants import MOVER
@@ -48,16 +50,6 @@ class TileLayout:
         """Extent of the grid in x and y (m)."""
         return self.mask.shape[0] * self.tile_size_m, self.mask.shape[1] * self.tile_size_m
 
-    def covers(self, points_xy: np.ndarray) -> np.ndarray:
-        """Whether each point lies over a tile: ``(..., 2)`` metres -> ``(...)`` bool."""
-        points_xy = np.asarray(points_xy, dtype=float)
-        index = np.floor(points_xy / self.tile_size_m).astype(int)
-        n_x, n_y = self.mask.shape
-        inside = (index[..., 0] >= 0) & (index[..., 0] < n_x) & (index[..., 1] >= 0) & (index[..., 1] < n_y)
-        covered = np.zeros(points_xy.shape[:-1], dtype=bool)
-        covered[inside] = self.mask[index[..., 0][inside], index[..., 1][inside]]
-        return covered
-
     @cached_property
     def hole_centres_m(self) -> np.ndarray:
         """Centres ``(H, 2)`` (m) of the holes inside the grid's bounding rectangle."""
@@ -69,33 +61,44 @@ class TileLayout:
         """Whether square footprints at ``x``, ``y`` (m), ``yaw`` (rad), all ``(...)``, lie wholly on tiles.
 
         Exact: the footprint must lie inside the grid's rectangle and overlap no hole (separating-axis test
-        against each hole square). Touching an edge counts as on the tiles.
+        against each hole square). Touching an edge counts as on the tiles. Compiled: the simulation runs this
+        for every mover at every physics step of a control period.
         """
-        half, tile_half = size_m / 2, self.tile_size_m / 2
-        abs_cos, abs_sin = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
-        reach = half * (abs_cos + abs_sin)  # half extent of the rotated square along x and y
+        x, y, yaw = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, yaw)))
+        out = np.empty(x.shape, dtype=bool)
         size_x, size_y = self.size_m
-        slack = 1e-9
-        margin = np.minimum(np.minimum(x, size_x - x), np.minimum(y, size_y - y))
-        inside = margin >= reach - slack
-        if len(self.hole_centres_m) == 0:
-            return inside
-        dx = x[..., None] - self.hole_centres_m[:, 0]
-        dy = y[..., None] - self.hole_centres_m[:, 1]
-        cos, sin = np.cos(yaw)[..., None], np.sin(yaw)[..., None]
-        # Separated along the hole's axes, or along the mover's own axes (hole extent there: tile_half * sum).
-        apart = (np.abs(dx) >= tile_half + reach[..., None] - slack) | (
-            np.abs(dy) >= tile_half + reach[..., None] - slack
-        )
-        hole_reach = half + tile_half * (abs_cos + abs_sin)[..., None]
-        apart |= np.abs(dx * cos + dy * sin) >= hole_reach - slack
-        apart |= np.abs(dy * cos - dx * sin) >= hole_reach - slack
-        return inside & apart.all(axis=-1)
+        _footprints_kernel(
+            x.ravel(), y.ravel(), yaw.ravel(), size_m / 2, self.tile_size_m / 2, size_x, size_y,
+            self.hole_centres_m, out.reshape(-1),
+        )  # fmt: skip
+        return out
 
     def footprint_on_tiles(self, xy: np.ndarray, yaw: np.ndarray, size_m: float = MOVER.mover_size_m) -> np.ndarray:
         """:meth:`footprints_on_tiles` for centres ``(..., 2)``."""
         xy = np.asarray(xy, dtype=float)
         return self.footprints_on_tiles(xy[..., 0], xy[..., 1], np.asarray(yaw, dtype=float), size_m)
+
+
+@numba.njit(cache=True)
+def _footprints_kernel(x, y, yaw, half, tile_half, size_x, size_y, holes, out):  # noqa: PLR0913
+    slack = 1e-9
+    for i in range(x.shape[0]):
+        cos, sin = math.cos(yaw[i]), math.sin(yaw[i])
+        spread = abs(cos) + abs(sin)
+        reach = half * spread  # half extent of the rotated square along x and y
+        ok = min(x[i], size_x - x[i], y[i], size_y - y[i]) >= reach - slack
+        hole_reach = half + tile_half * spread  # a hole's half extent along the mover's own axes
+        for h in range(holes.shape[0]):
+            if not ok:
+                break
+            dx, dy = x[i] - holes[h, 0], y[i] - holes[h, 1]
+            ok = (
+                abs(dx) >= tile_half + reach - slack
+                or abs(dy) >= tile_half + reach - slack
+                or abs(dx * cos + dy * sin) >= hole_reach - slack
+                or abs(dy * cos - dx * sin) >= hole_reach - slack
+            )
+        out[i] = ok
 
 
 def squares_overlap(
