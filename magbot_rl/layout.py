@@ -80,7 +80,7 @@ class TileLayout:
 
 
 @numba.njit(cache=True)
-def _footprints_kernel(x, y, yaw, half, tile_half, size_x, size_y, holes, out):  # noqa: PLR0913
+def _footprints_kernel(x, y, yaw, half, tile_half, size_x, size_y, holes, out):
     slack = 1e-9
     for i in range(x.shape[0]):
         cos, sin = math.cos(yaw[i]), math.sin(yaw[i])
