@@ -11,14 +11,14 @@ import numpy as np
 
 def distance(achieved: np.ndarray, desired: np.ndarray, scale_m: float) -> np.ndarray:
     """Closeness in [-1, 0]: -tanh(|achieved - desired| / scale) over the last axis, ``(..., k) -> (...)``."""
-    gap = np.linalg.norm(np.asarray(achieved) - np.asarray(desired), axis=-1)
-    return -np.tanh(gap / scale_m)
+    delta = np.asarray(achieved) - np.asarray(desired)
+    return -np.tanh(np.sqrt((delta * delta).sum(-1)) / scale_m)
 
 
 def reached(achieved: np.ndarray, desired: np.ndarray, tolerance: float) -> np.ndarray:
     """1 where ``achieved`` is within ``tolerance`` of ``desired`` (Euclidean, last axis), else 0."""
-    gap = np.linalg.norm(np.asarray(achieved) - np.asarray(desired), axis=-1)
-    return (gap <= tolerance).astype(float)
+    delta = np.asarray(achieved) - np.asarray(desired)
+    return ((delta * delta).sum(-1) <= tolerance * tolerance).astype(float)
 
 
 def alignment(up: np.ndarray, desired_up: np.ndarray) -> np.ndarray:

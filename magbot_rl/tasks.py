@@ -134,10 +134,8 @@ class Task:
     def step_terms(self, sim: Simulation, collisions: Collisions, projection: float) -> dict[str, float]:
         """Weighted goal-independent terms of one step."""
         counts = collisions.counts()
-        terms = {
-            f"collision_{kind}": float(self.config.w_collision * rewards.collision(counts[kind]))
-            for kind in COLLISION_KINDS
-        }
+        penalties = self.config.w_collision * rewards.collision(np.array([counts[kind] for kind in COLLISION_KINDS]))
+        terms = {f"collision_{kind}": float(p) for kind, p in zip(COLLISION_KINDS, penalties)}
         terms["workspace"] = float(self.config.w_workspace * rewards.workspace(projection, 0.01))
         return terms
 
