@@ -65,5 +65,6 @@ class MoverSpec:
     z_m: float = 0.001  # default flight altitude: gap between tile surface and mover bottom
 
 
+CUBE_HALF_M = 0.008  # half the edge of the paper's 16 mm product cube (magbot_rl/assets/cube.xml)
 GEOMETRY = MagBotGeometry()
 MOVER = MoverSpec()

@@ -264,10 +264,9 @@ def check_workspace(
     low, high, weights = _box_limits(g)
     flags = ((values < low) | (values > high)) @ weights
     movers = _movers_from_platform(pose, np.clip(z_p, g.z_p_min, g.z_p_max), single_track, z_m, g)
+    # Centres further apart than two half-diagonals (distance^2 >= 2 size^2) never overlap: skip the exact test.
     apart = movers[..., [0, 0, 1], :2] - movers[..., [1, 2, 2], :2]
-    if (apart * apart).sum(
-        -1
-    ).min() < 2 * mover_size_m**2:  # centres further apart than two half-diagonals never overlap
+    if (apart * apart).sum(-1).min() < 2 * mover_size_m**2:
         overlap = np.zeros(pose.shape[:-1], dtype=bool)
         for a, b in ((0, 1), (0, 2), (1, 2)):
             overlap |= squares_overlap(

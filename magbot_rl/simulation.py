@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from magbot_rl.constants import GEOMETRY, MOVER
+from magbot_rl.constants import CUBE_HALF_M, GEOMETRY, MOVER
 from magbot_rl.control import ChannelKind, Channels, MotionLimits, plan_period
 from magbot_rl.kinematics import (
     MOVER_FIELDS,
@@ -41,12 +41,13 @@ from magbot_rl.scene import (
 )
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
-_BISECTIONS = 8
-CUBE_HALF_SIZE_M = 0.008  # halvings when projecting a command onto the reachable workspace
+_BISECTIONS = 8  # halvings when projecting a command onto the reachable workspace
 _SETTLED_DISTANCE = 1e-9  # set-point distance (channel units) at which a mode switch's raise phase is done
 # Pose set-points in platform coordinates (x, y, z_p, alpha, beta, gamma, f) never leave these ranges.
 _PLATFORM_LOWER = np.array([-np.inf, -np.inf, GEOMETRY.z_p_min, GEOMETRY.alpha_min_rad, -np.inf, -np.inf, 0.0])
-_PLATFORM_UPPER = np.array([np.inf, np.inf, GEOMETRY.z_p_max, 0.0, np.inf, np.inf, GEOMETRY.finger_opening_max_m])
+_PLATFORM_UPPER = np.array(
+    [np.inf, np.inf, GEOMETRY.z_p_max, GEOMETRY.alpha_max_rad, np.inf, np.inf, GEOMETRY.finger_opening_max_m]
+)
 _UNBOUNDED = np.full(3, np.inf)
 
 
@@ -169,9 +170,9 @@ def _rotation_angles(rotation: list[list[float]], heading_rad: float) -> tuple[f
     [0, 0] = cos(beta), [0, 1] = -sin(beta). Plain floats: this runs every step.
     """
     cos, sin = math.cos(heading_rad), math.sin(heading_rad)
-    (r00, r01, _), (r10, r11, r12), (_, _, r22) = rotation
+    (r00, r01, r02), (r10, r11, r12), (_, _, r22) = rotation
     local00, local01 = cos * r00 + sin * r10, cos * r01 + sin * r11
-    local12 = -sin * rotation[0][2] + cos * r12
+    local12 = -sin * r02 + cos * r12
     return math.atan2(-local12, r22), math.atan2(-local01, local00)
 
 
@@ -516,15 +517,12 @@ class Simulation:
         The cube takes the gripper's orientation; the pads' springs take up the difference between the commanded
         opening and the cube's 16 mm, so the grip holds from the first step.
         """
-        rotation = self.gripper_rotation(magbot)
         quat = np.zeros(4)
-        mujoco.mju_mat2Quat(quat, rotation.ravel())
-        self.place_cube(self.data.site_xpos[self._index.gripper_site[magbot]], quat, cube)
-        squeeze = max(0.5 * (2 * CUBE_HALF_SIZE_M - self.gripper_target(magbot)[6]), 0.0)
-        for side in ("left", "right"):
+        mujoco.mju_mat2Quat(quat, self.gripper_rotation(magbot).ravel())
+        squeeze = max(0.5 * (2 * CUBE_HALF_M - self.gripper_target(magbot)[6]), 0.0)
+        for side in ("left", "right"):  # the pads ride below the gripper site, which stays where it is
             self.data.qpos[self._index.magbot_joints[magbot][f"pad_{side}"][0]] = squeeze
-        mujoco.mj_forward(self.model, self.data)
-        self._measured.clear()
+        self.place_cube(self.data.site_xpos[self._index.gripper_site[magbot]].copy(), quat, cube)
 
     def move_pedestal(self, centre_xy_m: np.ndarray, pedestal: int = 0) -> None:
         """Move a pedestal's footprint centre (m); its size and height stay as built."""

@@ -15,13 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from magbot_rl import rewards
-from magbot_rl.constants import GEOMETRY, MOVER
+from magbot_rl.constants import CUBE_HALF_M, GEOMETRY, MOVER
 from magbot_rl.kinematics import check_workspace, sample_reachable_poses
 from magbot_rl.layout import TileLayout
 from magbot_rl.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig
 from magbot_rl.simulation import Collisions, Simulation
 
-CUBE_HALF_M = 0.008
 # Tasks keep movers this far inside the tiles, room for their tracking error.
 TRACKING_MARGIN_M = 0.002
 SAFE_MOVER_SIZE_M = MOVER.mover_size_m + 2 * TRACKING_MARGIN_M
