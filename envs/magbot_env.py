@@ -7,6 +7,8 @@ movers, projected onto what the linkage can follow). Out-of-range actions are cl
 
 from __future__ import annotations
 
+import math
+
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -61,9 +63,11 @@ class MagBotEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n_action,), np.float32)
         low, high = self._observation_bounds()
         observation = gym.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        self._low, self._high = observation.low.astype(float), observation.high.astype(float)  # clip bounds
         if self.task.goal_conditioned:
             g_low, g_high = self.task.goal_bounds()
             goal = gym.spaces.Box(g_low.astype(np.float32), g_high.astype(np.float32), dtype=np.float32)
+            self._goal_low, self._goal_high = goal.low.astype(float), goal.high.astype(float)
             self.observation_space = gym.spaces.Dict(
                 {"observation": observation, "achieved_goal": goal, "desired_goal": goal}
             )
@@ -89,27 +93,25 @@ class MagBotEnv(gym.Env):
         """Gripper position, 6D rotation, opening, velocities; movers relative to the platform; mode."""
         sim = self.sim
         pose = sim.gripper_pose()
-        rotation = sim.gripper_rotation()
-        movers = sim.mover_poses()[:3]
-        heading = pose[5]
-        cos, sin = np.cos(heading), np.sin(heading)
-        offset = movers[:, :2] - 0.5 * (movers[0, :2] + movers[1, :2])
-        local = offset @ np.array([[cos, -sin], [sin, cos]])  # (3, 2) in the platform frame
-        yaw = movers[:, 5] - heading
-        relative = np.concatenate([local, np.cos(yaw)[:, None], np.sin(yaw)[:, None]], axis=-1).ravel()
+        heading = float(pose[5])
+        cos, sin = math.cos(heading), math.sin(heading)
+        movers = sim.mover_poses()[:3, [0, 1, 5]].tolist()
+        centre_x, centre_y = (movers[0][0] + movers[1][0]) / 2, (movers[0][1] + movers[1][1]) / 2
+        relative = []  # per mover: offset from the 1-2 midpoint in the platform frame, cos and sin of its yaw
+        for x, y, yaw in movers:
+            dx, dy = x - centre_x, y - centre_y
+            relative += [dx * cos + dy * sin, dy * cos - dx * sin, math.cos(yaw - heading), math.sin(yaw - heading)]
+        relative.append(float(sim.single_track()))
         return np.concatenate(
-            [pose[:3], rotation[:, :2].T.ravel(), pose[6:7], sim.gripper_velocity(), relative,
-             [float(sim.single_track())]]
-        )  # fmt: skip
+            [pose[:3], sim.gripper_rotation()[:, :2].T.ravel(), pose[6:7], sim.gripper_velocity(), relative]
+        )
 
     def _observe(self):
-        space = self.observation_space["observation"] if self.task.goal_conditioned else self.observation_space
         flat = np.concatenate([self._robot_observation(), self.task.observation(self.sim)])
-        flat = np.clip(flat, space.low, space.high).astype(np.float32)
+        flat = np.minimum(np.maximum(flat, self._low), self._high).astype(np.float32)
         if not self.task.goal_conditioned:
             return flat
-        goal_space = self.observation_space["desired_goal"]
-        clip = lambda g: np.clip(g, goal_space.low, goal_space.high).astype(np.float32)  # noqa: E731
+        clip = lambda g: np.minimum(np.maximum(g, self._goal_low), self._goal_high).astype(np.float32)  # noqa: E731
         return {"observation": flat, "achieved_goal": clip(self.task.achieved_goal(self.sim)),
                 "desired_goal": clip(self.task.goal)}  # fmt: skip
 
@@ -228,17 +230,20 @@ def _feasible_pose(movers: np.ndarray, sim: Simulation) -> tuple[np.ndarray, boo
     modes meet, asks for the other mode; elsewhere the mode stays (``None``).
     """
     d12_min, d12_max = _D12_RANGE_M
-    fixed = movers.copy()
-    centre, span = (movers[0, :2] + movers[1, :2]) / 2, movers[1, :2] - movers[0, :2]
-    length = np.linalg.norm(span)
+    (x1, y1, _), (x2, y2, _), (x3, y3, _) = movers.tolist()
+    centre_x, centre_y, length = (x1 + x2) / 2, (y1 + y2) / 2, math.hypot(x2 - x1, y2 - y1)
     heading = sim.gripper_setpoint()[5]
-    direction = span / length if length > 1e-9 else np.array([np.cos(heading), np.sin(heading)])
-    half = np.clip(length, d12_min, d12_max) / 2
-    fixed[0, :2], fixed[1, :2] = centre - half * direction, centre + half * direction
-    fixed[2, :2] = centre  # mover 3's position is implied by the others; FK reads only its yaw
+    cos, sin = ((x2 - x1) / length, (y2 - y1) / length) if length > 1e-9 else (math.cos(heading), math.sin(heading))
+    half = min(max(length, d12_min), d12_max) / 2
+    fixed = movers.copy()
+    fixed[0, :2], fixed[1, :2] = (
+        (centre_x - half * cos, centre_y - half * sin),
+        (centre_x + half * cos, centre_y + half * sin),
+    )
+    fixed[2, :2] = centre_x, centre_y  # mover 3's position is implied by the others; FK reads only its yaw
     pose, _ = forward_kinematics(fixed, sim.scene.z_m, heading)
     at_top = half * 2 <= d12_min + 0.004  # within about 2 mm of the top height
-    side = (movers[2, :2] - centre) @ np.array([direction[1], -direction[0]]) - (GEOMETRY.y_b3 + GEOMETRY.y_t3)
+    side = (x3 - centre_x) * sin - (y3 - centre_y) * cos - (GEOMETRY.y_b3 + GEOMETRY.y_t3)
     wanted = None
     if at_top and abs(side) > 1e-3 and (side < 0) != sim.single_track():
         wanted = bool(side < 0)

@@ -8,8 +8,7 @@ come from finite-difference Jacobians of the channel's map to the movers, and th
 move movers on arcs) caps the speed by the centripetal acceleration it causes.
 
 The planner is compiled with numba: it evaluates the map some 60 times per period per channel, and NumPy's
-per-call overhead would cost more than the physics it drives. The IK inside it is the SPEC §4 formula in
-platform coordinates; a test keeps it equal to :func:`magbot_rl.kinematics.movers_from_platform_coordinates`.
+per-call overhead would cost more than the physics it drives. Its IK is :func:`magbot_rl.kinematics.ik_point`.
 """
 
 from __future__ import annotations
@@ -22,6 +21,7 @@ import numba
 import numpy as np
 
 from magbot_rl.constants import GEOMETRY, MagBotGeometry
+from magbot_rl.kinematics import ik_constants, ik_point
 
 _PROBE = 1e-6  # finite-difference step of the Jacobians, in channel coordinates
 _BEND_PROBE = 1e-4  # step of the second difference along the direction of motion
@@ -55,46 +55,13 @@ class ChannelKind(enum.IntEnum):
     MAGBOT = 1  # platform coordinates of one MagBot -> its three movers through the IK
 
 
-def ik_constants(geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:
-    """``(11,)`` geometry numbers the compiled IK uses."""
-    g = geometry
-    return np.array(
-        [
-            g.z_b12 + g.z_t12,
-            g.z_b3 + g.z_t3,
-            g.z_p_max,
-            g.k12**2,
-            g.k3**2,
-            g.x_b12 + g.x_t12,
-            g.y_b3 + g.y_t3,
-            g.n,
-            g.s1,
-            g.s2,
-            g.s3_rad_per_m,
-        ]
-    )
-
-
 @numba.njit(cache=True)
 def _map_point(kind: int, q: np.ndarray, sign: float, constants: np.ndarray, out: np.ndarray) -> None:
-    """Mover set-points ``out`` (M, 3) of one channel at coordinates ``q``; ``sign`` -1 for single-track.
-
-    MAGBOT is the SPEC §4 IK from platform coordinates, extended smoothly past the workspace edges where it can
-    be (reach -n sin(alpha), z_p clipped only at the top) so that differences at an edge see the true slope.
-    """
+    """Mover set-points ``out`` (M, 3) of one channel at coordinates ``q``; ``sign`` -1 for single-track."""
     if kind == 0:
         out[0, 0], out[0, 1], out[0, 2] = q[0], q[1], q[2]
-        return
-    c12, c3, zp_max, k12_sq, k3_sq, offset12, offset3, n, s1, s2, s3 = constants
-    x, y, z_p, alpha, beta, gamma, f = q[0], q[1], min(q[2], zp_max), q[3], q[4], q[5], q[6]
-    half12 = math.sqrt(max(k12_sq - (z_p - c12) ** 2, 0.0)) + offset12
-    d3 = offset3 + sign * math.sqrt(max(k3_sq - (z_p - c3) ** 2, 0.0))
-    reach = -n * math.sin(alpha)
-    cos, sin = math.cos(gamma), math.sin(gamma)
-    x_p, y_p = x + reach * sin, y - reach * cos
-    out[0, 0], out[0, 1], out[0, 2] = x_p - half12 * cos, y_p - half12 * sin, gamma - s1 * (alpha + beta)
-    out[1, 0], out[1, 1], out[1, 2] = x_p + half12 * cos, y_p + half12 * sin, gamma + s2 * (alpha - beta)
-    out[2, 0], out[2, 1], out[2, 2] = x_p + d3 * sin, y_p - d3 * cos, s3 * f + alpha + gamma
+    else:
+        ik_point(q, sign, constants, out)
 
 
 @numba.njit(cache=True)

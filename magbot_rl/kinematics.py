@@ -1,4 +1,8 @@
-"""Inverse and forward kinematics of the Gripper MagBot (SPEC §4) and its workspace check; pure, vectorised NumPy.
+"""Inverse and forward kinematics of the Gripper MagBot (SPEC §4) and its workspace check, on batches of poses.
+
+The IK, its inverse and the workspace check run as compiled (numba) kernels over the batch: they run at every
+control step, where NumPy's per-call overhead on one pose would cost more than the arithmetic. The one compiled
+IK, :func:`ik_point`, also serves the set-point generator.
 
 A gripper pose is ``(x, y, z, alpha, beta, gamma, finger_opening)`` in metres and radians; mover commands are
 ``(x, y, gamma)`` per mover, movers 1..3 in that order. Yaw angles are multi-turn: they are never wrapped.
@@ -8,11 +12,13 @@ from __future__ import annotations
 
 import enum
 import functools
+import math
 
+import numba
 import numpy as np
 
 from magbot_rl.constants import GEOMETRY, MOVER, MagBotGeometry
-from magbot_rl.layout import TileLayout, squares_overlap
+from magbot_rl.layout import TileLayout, footprint_clear, square_pair_overlaps
 
 POSE_FIELDS = ("x", "y", "z", "alpha", "beta", "gamma", "finger_opening")
 MOVER_FIELDS = ("x", "y", "gamma")
@@ -63,33 +69,48 @@ def mover_distances(
     return np.where(valid, 2.0 * half12, np.nan), np.where(valid, d3, np.nan)
 
 
-def _movers_from_platform(
-    pose: np.ndarray,
-    z_p: np.ndarray,
-    single_track: np.ndarray | bool,
-    z_m: float,
-    geometry: MagBotGeometry,
-    reach: np.ndarray | None = None,
-) -> np.ndarray:
-    """IK for platform heights already inside their range: ``(..., 7)``, ``(...)`` -> ``(..., 3, 3)``.
-
-    ``reach`` is the horizontal offset of the gripper point from the platform, n |sin(alpha)| by default.
-    """
+@functools.lru_cache(maxsize=4)
+def ik_constants(geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:
+    """``(11,)`` geometry numbers the compiled IK uses."""
     g = geometry
-    sign = -1.0 if single_track is True else 1.0 if single_track is False else np.where(single_track, -1.0, 1.0)
-    half12, d3 = _distances(z_p, sign, g)
-    if reach is None:
-        reach = g.n * np.abs(np.sin(pose[..., 3]))
-    gamma = pose[..., 5]
-    cos, sin = np.cos(gamma)[..., None], np.sin(gamma)[..., None]
-    # Mover k sits at platform + along_k (cos, sin) + out_k (sin, -cos); the gripper is `reach` further out.
-    along = half12[..., None] * (-1.0, 1.0, 0.0)
-    out = reach[..., None] + d3[..., None] * (0.0, 0.0, 1.0)
-    x = pose[..., 0, None] + out * sin + along * cos
-    y = pose[..., 1, None] - out * cos + along * sin
-    movers = np.empty(x.shape + (3,))
-    movers[..., 0], movers[..., 1], movers[..., 2] = x, y, pose[..., 3:7] @ g.yaw_matrix
-    return movers
+    constants = np.array(
+        [g.z_b12 + g.z_t12, g.z_b3 + g.z_t3, g.z_p_max, g.k12**2, g.k3**2, g.x_b12 + g.x_t12, g.y_b3 + g.y_t3,
+         g.n, g.s1, g.s2, g.s3_rad_per_m]
+    )  # fmt: skip
+    return constants  # shared: never write to it
+
+
+@numba.njit(cache=True)
+def ik_point(q: np.ndarray, sign: float, constants: np.ndarray, out: np.ndarray) -> None:
+    """Mover set-points ``out`` (3, 3) of platform coordinates ``q`` (7,); ``sign`` -1 for single-track.
+
+    The SPEC §4 IK, extended smoothly past the workspace edges where it can be (reach -n sin(alpha), which is
+    n |sin(alpha)| on [-pi, 0]; z_p clipped only at the top) so that differences at an edge see the true slope.
+    """
+    c12, c3, zp_max, k12_sq, k3_sq, offset12, offset3, n, s1, s2, s3 = constants
+    x, y, z_p, alpha, beta, gamma, f = q[0], q[1], min(q[2], zp_max), q[3], q[4], q[5], q[6]
+    half12 = math.sqrt(max(k12_sq - (z_p - c12) ** 2, 0.0)) + offset12
+    d3 = offset3 + sign * math.sqrt(max(k3_sq - (z_p - c3) ** 2, 0.0))
+    reach = -n * math.sin(alpha)
+    cos, sin = math.cos(gamma), math.sin(gamma)
+    # Mover k sits at the platform + along_k (cos, sin) + out_k (sin, -cos); the gripper is `reach` further out.
+    x_p, y_p = x + reach * sin, y - reach * cos
+    out[0, 0], out[0, 1], out[0, 2] = x_p - half12 * cos, y_p - half12 * sin, gamma - s1 * (alpha + beta)
+    out[1, 0], out[1, 1], out[1, 2] = x_p + half12 * cos, y_p + half12 * sin, gamma + s2 * (alpha - beta)
+    out[2, 0], out[2, 1], out[2, 2] = x_p + d3 * sin, y_p - d3 * cos, s3 * f + alpha + gamma
+
+
+@numba.njit(cache=True)
+def _ik_kernel(coords, signs, constants, out):
+    for i in range(coords.shape[0]):
+        ik_point(coords[i], signs[i], constants, out[i])
+
+
+def _batch(values: np.ndarray, single_track: np.ndarray | bool) -> tuple[np.ndarray, np.ndarray]:
+    """Flattened ``(N, 7)`` poses and ``(N,)`` mode signs (-1 single-track) for the compiled kernels."""
+    flat = np.ascontiguousarray(values, dtype=float).reshape(-1, 7)
+    signs = np.broadcast_to(np.where(single_track, -1.0, 1.0), values.shape[:-1]).reshape(-1)
+    return flat, np.ascontiguousarray(signs, dtype=float)
 
 
 def to_platform_coordinates(
@@ -120,15 +141,15 @@ def movers_from_platform_coordinates(
     single_track: np.ndarray | bool = False,
     geometry: MagBotGeometry = GEOMETRY,
 ) -> np.ndarray:
-    """IK from platform coordinates without input checks: ``(..., 7) -> (..., 3, 3)``.
+    """IK from platform coordinates without input checks: ``(..., 7) -> (..., 3, 3)`` (see :func:`ik_point`).
 
-    Equal to :func:`inverse_kinematics` on the workspace and extended smoothly past its edges where it can be,
-    so that finite differences at an edge see the true slope: the reach is -n sin(alpha) (= n |sin(alpha)| for
-    alpha in [-pi, 0]) and z_p is clipped only at the top, where linkage k3 cannot reach further.
+    Equal to :func:`inverse_kinematics` on the workspace and extended smoothly past its edges.
     """
-    z_p = np.minimum(coords[..., 2], geometry.z_p_max)
-    reach = -geometry.n * np.sin(coords[..., 3])
-    return _movers_from_platform(coords, z_p, single_track, z_m, geometry, reach)
+    coords = np.asarray(coords, dtype=float)
+    flat, signs = _batch(coords, single_track)
+    out = np.empty((len(flat), 3, 3))
+    _ik_kernel(flat, signs, ik_constants(geometry), out)
+    return out.reshape(coords.shape[:-1] + (3, 3))
 
 
 def inverse_kinematics(
@@ -153,7 +174,9 @@ def inverse_kinematics(
             f"z_p = z - n*cos(alpha) - z_m = {np.round(heights, 5).tolist()} m, allowed "
             f"[{geometry.z_p_min:.5f}, {geometry.z_p_max:.5f}] m"
         )
-    return _movers_from_platform(pose, z_p, single_track, z_m, geometry)
+    coords = pose.copy()
+    coords[..., 2] = z_p
+    return movers_from_platform_coordinates(coords, z_m, single_track, geometry)
 
 
 def forward_kinematics(
@@ -174,45 +197,54 @@ def forward_kinematics(
     if movers.ndim < 2 or movers.shape[-2:] != (3, 3):
         raise ValueError(f"movers must have shape (..., 3, 3) (movers 1..3 x (x, y, gamma)), got {movers.shape}")
     require_finite(movers, "movers", MOVER_FIELDS)
-    p1, p2, p3 = movers[..., 0, :2], movers[..., 1, :2], movers[..., 2, :2]
-    delta = p2 - p1
-    heading = np.arctan2(delta[..., 1], delta[..., 0])
-    gamma = heading + 2 * np.pi * np.round((np.asarray(gamma_ref, dtype=float) - heading) / (2 * np.pi))
-    half_span = np.hypot(delta[..., 0], delta[..., 1]) / 2 - g.x_b12 - g.x_t12
-    rise_squared = g.k12**2 - half_span**2
-    rise = np.sqrt(np.maximum(rise_squared, 0.0))
-    z_p = g.z_b12 + g.z_t12 + rise
-    invalid = (rise_squared < 0) | (half_span < 0)
-    invalid |= (z_p < g.z_p_min - HEIGHT_TOLERANCE_M) | (z_p > g.z_p_max + HEIGHT_TOLERANCE_M)
-    if invalid.any():
+    batch = movers.shape[:-2]
+    flat = np.ascontiguousarray(movers).reshape(-1, 3, 3)
+    reference = np.ascontiguousarray(np.broadcast_to(np.asarray(gamma_ref, dtype=float), batch)).reshape(-1)
+    pose, single_track, valid = np.empty((len(flat), 7)), np.empty(len(flat), bool), np.empty(len(flat), bool)
+    _fk_kernel(flat, reference, z_m, ik_constants(g), _workspace_constants(g), pose, single_track, valid)
+    if not valid.all():
         d12_min, d12_max = mover_distances(np.array([g.z_p_max, g.z_p_min]), False, g)[0]
-        bad = np.argwhere(np.atleast_1d(invalid))[:5]
+        bad = np.argwhere(np.atleast_1d(~valid.reshape(batch)))[:5]
         raise ValueError(
             f"movers at batch index {[tuple(map(int, b)) for b in bad]} have a mover 1-2 distance the linkage "
             f"cannot take; allowed [{d12_min:.5f}, {d12_max:.5f}] m"
         )
-    centre = (p1 + p2) / 2
-    cos, sin = np.cos(gamma), np.sin(gamma)
-    d3 = (p3[..., 0] - centre[..., 0]) * sin - (p3[..., 1] - centre[..., 1]) * cos
-    single_track = d3 < g.y_b3 + g.y_t3
-    yaw1, yaw2, yaw3 = movers[..., 0, 2] - gamma, movers[..., 1, 2] - gamma, movers[..., 2, 2] - gamma
-    alpha = (yaw2 / g.s2 - yaw1 / g.s1) / 2
-    beta = -(yaw1 / g.s1 + yaw2 / g.s2) / 2
-    finger_opening = (yaw3 - alpha) / g.s3_rad_per_m
-    reach = g.n * np.abs(np.sin(alpha))
-    pose = np.stack(
-        [
-            centre[..., 0] - reach * sin,
-            centre[..., 1] + reach * cos,
-            z_p + z_m + g.n * np.cos(alpha),
-            alpha,
-            beta,
-            gamma,
-            finger_opening,
-        ],
-        axis=-1,
-    )
+    pose, single_track = pose.reshape(batch + (7,)), single_track.reshape(batch)
     return pose, single_track
+
+
+@numba.njit(cache=True)
+def _fk_kernel(movers, gamma_ref, z_m, constants, limits, pose, single_track, valid):
+    """Forward kinematics of ``(N, 3, 3)`` mover commands into ``pose`` (N, 7), ``single_track`` and ``valid``
+    (N,) (False: a mover 1-2 distance the linkage cannot take)."""
+    c12, _, _, k12_sq, _, offset12, offset3, n, s1, s2, s3 = constants
+    zp_min, zp_max, height_tol = limits[0], limits[1], limits[2]
+    for i in range(movers.shape[0]):
+        m = movers[i]
+        dx, dy = m[1, 0] - m[0, 0], m[1, 1] - m[0, 1]
+        heading = math.atan2(dy, dx)
+        gamma = heading + 2.0 * math.pi * np.round((gamma_ref[i] - heading) / (2.0 * math.pi))
+        half_span = math.sqrt(dx * dx + dy * dy) / 2.0 - offset12
+        rise_squared = k12_sq - half_span * half_span
+        z_p = c12 + math.sqrt(max(rise_squared, 0.0))
+        valid[i] = rise_squared >= 0.0 and half_span >= 0.0 and zp_min - height_tol <= z_p <= zp_max + height_tol
+        centre_x, centre_y = (m[0, 0] + m[1, 0]) / 2.0, (m[0, 1] + m[1, 1]) / 2.0
+        cos, sin = math.cos(gamma), math.sin(gamma)
+        single_track[i] = (m[2, 0] - centre_x) * sin - (m[2, 1] - centre_y) * cos < offset3
+        yaw1, yaw2, yaw3 = m[0, 2] - gamma, m[1, 2] - gamma, m[2, 2] - gamma
+        alpha = (yaw2 / s2 - yaw1 / s1) / 2.0
+        reach = n * abs(math.sin(alpha))
+        pose[i, 0], pose[i, 1], pose[i, 2] = (
+            centre_x - reach * sin,
+            centre_y + reach * cos,
+            z_p + z_m + n * math.cos(alpha),
+        )
+        pose[i, 3], pose[i, 4], pose[i, 5], pose[i, 6] = (
+            alpha,
+            -(yaw1 / s1 + yaw2 / s2) / 2.0,
+            gamma,
+            (yaw3 - alpha) / s3,
+        )
 
 
 class Limit(enum.IntFlag):
@@ -225,6 +257,13 @@ class Limit(enum.IntFlag):
     GRIPPER_TOO_LOW = 8  # finger tips closer to the tiles than the clearance allows
     MOVER_OVERLAP = 16  # two movers of the MagBot overlap
     OFF_TILES = 32  # a mover footprint leaves the tile layout
+
+
+# The flags as plain ints, for the compiled check.
+_HEIGHT, _ALPHA, _OPENING, _TOO_LOW, _OVERLAP, _OFF_TILES = (
+    int(Limit[name])
+    for name in ("PLATFORM_HEIGHT", "ALPHA", "FINGER_OPENING", "GRIPPER_TOO_LOW", "MOVER_OVERLAP", "OFF_TILES")
+)
 
 
 def lowest_safe_gripper_height(
@@ -253,41 +292,65 @@ def check_workspace(
     Without a ``layout`` the tile check is skipped. Mover checks use the platform height clipped into range,
     so a pose that breaks the height limit still reports where its movers would go.
     """
-    g = geometry
     pose = require_finite(pose, "pose", POSE_FIELDS)
-    z_p = platform_height(pose, z_m, g)
-    # The box limits at once: platform height, alpha, finger opening, and the gripper's height above its lowest
-    # safe height, each against [low, high]; a broken one adds its flag.
-    values = np.empty(z_p.shape + (4,))
-    values[..., 0], values[..., 1], values[..., 2] = z_p, pose[..., 3], pose[..., 6]
-    values[..., 3] = pose[..., 2] - lowest_safe_gripper_height(z_p, z_m, g)
-    low, high, weights = _box_limits(g)
-    flags = ((values < low) | (values > high)) @ weights
-    movers = _movers_from_platform(pose, np.clip(z_p, g.z_p_min, g.z_p_max), single_track, z_m, g)
-    # Centres further apart than two half-diagonals (distance^2 >= 2 size^2) never overlap: skip the exact test.
-    apart = movers[..., [0, 0, 1], :2] - movers[..., [1, 2, 2], :2]
-    if (apart * apart).sum(-1).min() < 2 * mover_size_m**2:
-        overlap = np.zeros(pose.shape[:-1], dtype=bool)
-        for a, b in ((0, 1), (0, 2), (1, 2)):
-            overlap |= squares_overlap(
-                movers[..., a, :2], movers[..., a, 2], movers[..., b, :2], movers[..., b, 2], mover_size_m
-            )
-        flags |= overlap * int(Limit.MOVER_OVERLAP)
-    if layout is not None:
-        on_tiles = layout.footprints_on_tiles(movers[..., 0], movers[..., 1], movers[..., 2], mover_size_m)
-        flags |= ~on_tiles.all(axis=-1) * int(Limit.OFF_TILES)
-    return flags
+    flat, signs = _batch(pose, single_track)
+    if layout is None:
+        extent, holes = (-1.0, -1.0, -1.0), np.zeros((0, 2))  # no tile check
+    else:
+        extent, holes = (layout.tile_size_m / 2, *layout.size_m), layout.hole_centres_m
+    flags = np.empty(len(flat), dtype=np.int64)
+    _workspace_kernel(
+        flat, signs, z_m, ik_constants(geometry), _workspace_constants(geometry), mover_size_m / 2,
+        np.array(extent), holes, flags,
+    )  # fmt: skip
+    return flags.reshape(pose.shape[:-1])
 
 
 @functools.lru_cache(maxsize=4)
-def _box_limits(g: MagBotGeometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Lower and upper bounds of (z_p, alpha, f, z - lowest safe z) with their tolerances, and their flags."""
-    low = np.array([g.z_p_min - HEIGHT_TOLERANCE_M, g.alpha_min_rad - _TOLERANCE, -_TOLERANCE, -_TOLERANCE])
-    high = np.array(
-        [g.z_p_max + HEIGHT_TOLERANCE_M, g.alpha_max_rad + _TOLERANCE, g.finger_opening_max_m + _TOLERANCE, np.inf]
-    )
-    weights = np.array([Limit.PLATFORM_HEIGHT, Limit.ALPHA, Limit.FINGER_OPENING, Limit.GRIPPER_TOO_LOW], dtype=int)
-    return low, high, weights
+def _workspace_constants(g: MagBotGeometry) -> np.ndarray:
+    """``(9,)`` z_p range, height tolerance, alpha range, largest opening, tolerance, tip length / n, clearance."""
+    return np.array(
+        [g.z_p_min, g.z_p_max, HEIGHT_TOLERANCE_M, g.alpha_min_rad, g.alpha_max_rad, g.finger_opening_max_m,
+         _TOLERANCE, g.finger_tip_length_m / g.n, g.tile_clearance_m]
+    )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _workspace_kernel(poses, signs, z_m, constants, limits, half, extent, holes, out):
+    """:class:`Limit` flags ``out`` (N,) of poses ``(N, 7)``; ``extent`` (tile half size, size x, size y) < 0
+    skips the tile check."""
+    zp_min, zp_max, height_tol, alpha_min, alpha_max, f_max, tol, tip_ratio, clearance = limits
+    n, (tile_half, size_x, size_y) = constants[7], extent
+    q, movers = np.empty(7), np.empty((3, 3))
+    for i in range(poses.shape[0]):
+        pose = poses[i]
+        z_p = pose[2] - n * math.cos(pose[3]) - z_m
+        flags = 0
+        if z_p < zp_min - height_tol or z_p > zp_max + height_tol:
+            flags |= _HEIGHT
+        if pose[3] < alpha_min - tol or pose[3] > alpha_max + tol:
+            flags |= _ALPHA
+        if pose[6] < -tol or pose[6] > f_max + tol:
+            flags |= _OPENING
+        if pose[2] - (clearance + tip_ratio * (z_p + z_m)) / (1.0 + tip_ratio) < -tol:
+            flags |= _TOO_LOW  # see lowest_safe_gripper_height
+        # Mover checks at the platform height clipped into range: where the movers of such a pose would go.
+        q[:] = pose
+        q[2] = min(max(z_p, zp_min), zp_max)
+        ik_point(q, signs[i], constants, movers)
+        for a, b in ((0, 1), (0, 2), (1, 2)):
+            dx, dy = movers[b, 0] - movers[a, 0], movers[b, 1] - movers[a, 1]
+            # Centres further apart than two half-diagonals never overlap: skip the exact test.
+            if dx * dx + dy * dy < 8.0 * half * half and square_pair_overlaps(dx, dy, movers[a, 2], movers[b, 2], half):
+                flags |= _OVERLAP
+        if tile_half >= 0.0:
+            for k in range(3):
+                if not footprint_clear(
+                    movers[k, 0], movers[k, 1], movers[k, 2], half, tile_half, size_x, size_y, holes
+                ):
+                    flags |= _OFF_TILES
+                    break
+        out[i] = flags
 
 
 def describe_limits(flags: int) -> list[str]:

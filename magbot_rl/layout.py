@@ -80,25 +80,50 @@ class TileLayout:
 
 
 @numba.njit(cache=True)
-def _footprints_kernel(x, y, yaw, half, tile_half, size_x, size_y, holes, out):
+def footprint_clear(x, y, yaw, half, tile_half, size_x, size_y, holes) -> bool:
+    """Whether one square footprint (centre x, y, yaw, half edge ``half``) lies wholly on the tiles of a grid of
+    extent size_x, size_y with hole centres ``holes`` (H, 2); compiled, for use inside other kernels."""
     slack = 1e-9
+    cos, sin = math.cos(yaw), math.sin(yaw)
+    spread = abs(cos) + abs(sin)
+    reach = half * spread  # half extent of the rotated square along x and y
+    if min(x, size_x - x, y, size_y - y) < reach - slack:
+        return False
+    hole_reach = half + tile_half * spread  # a hole's half extent along the mover's own axes
+    for h in range(holes.shape[0]):
+        dx, dy = x - holes[h, 0], y - holes[h, 1]
+        if not (
+            abs(dx) >= tile_half + reach - slack
+            or abs(dy) >= tile_half + reach - slack
+            or abs(dx * cos + dy * sin) >= hole_reach - slack
+            or abs(dy * cos - dx * sin) >= hole_reach - slack
+        ):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _footprints_kernel(x, y, yaw, half, tile_half, size_x, size_y, holes, out):
     for i in range(x.shape[0]):
-        cos, sin = math.cos(yaw[i]), math.sin(yaw[i])
-        spread = abs(cos) + abs(sin)
-        reach = half * spread  # half extent of the rotated square along x and y
-        ok = min(x[i], size_x - x[i], y[i], size_y - y[i]) >= reach - slack
-        hole_reach = half + tile_half * spread  # a hole's half extent along the mover's own axes
-        for h in range(holes.shape[0]):
-            if not ok:
-                break
-            dx, dy = x[i] - holes[h, 0], y[i] - holes[h, 1]
-            ok = (
-                abs(dx) >= tile_half + reach - slack
-                or abs(dy) >= tile_half + reach - slack
-                or abs(dx * cos + dy * sin) >= hole_reach - slack
-                or abs(dy * cos - dx * sin) >= hole_reach - slack
-            )
-        out[i] = ok
+        out[i] = footprint_clear(x[i], y[i], yaw[i], half, tile_half, size_x, size_y, holes)
+
+
+@numba.njit(cache=True)
+def square_pair_overlaps(dx, dy, yaw_a, yaw_b, half) -> bool:
+    """Separating-axis test of two squares of half edge ``half``, the second offset by (dx, dy); compiled."""
+    relative = yaw_b - yaw_a
+    # Projection half-width of one square on an axis of the other: half * (|cos| + |sin|) of their relative yaw.
+    spread = half * (1.0 + abs(math.cos(relative)) + abs(math.sin(relative)))
+    for angle in (yaw_a, yaw_a + math.pi / 2, yaw_b, yaw_b + math.pi / 2):
+        if abs(dx * math.cos(angle) + dy * math.sin(angle)) >= spread:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _overlap_kernel(dx, dy, yaw_a, yaw_b, half, out):
+    for i in range(dx.shape[0]):
+        out[i] = square_pair_overlaps(dx[i], dy[i], yaw_a[i], yaw_b[i], half)
 
 
 def squares_overlap(
@@ -106,14 +131,7 @@ def squares_overlap(
 ) -> np.ndarray:
     """Separating-axis test for two square footprints of edge ``size_m``: ``(..., 2)``, ``(...)`` x2 -> ``(...)``."""
     offset = np.asarray(xy_b, dtype=float) - np.asarray(xy_a, dtype=float)
-    yaw_a, yaw_b = np.asarray(yaw_a, dtype=float), np.asarray(yaw_b, dtype=float)
-    half = size_m / 2
-    relative = yaw_b - yaw_a
-    # Projection half-width of one square on an axis of the other: half * (|cos| + |sin|) of their relative yaw.
-    spread = half * (1.0 + np.abs(np.cos(relative)) + np.abs(np.sin(relative)))
-    separated = np.zeros(offset.shape[:-1], dtype=bool)
-    for yaw in (yaw_a, yaw_b):
-        for angle in (yaw, yaw + np.pi / 2):
-            distance = np.abs(offset[..., 0] * np.cos(angle) + offset[..., 1] * np.sin(angle))
-            separated |= distance >= spread
-    return ~separated
+    arrays = np.broadcast_arrays(offset[..., 0], offset[..., 1], *(np.asarray(v, dtype=float) for v in (yaw_a, yaw_b)))
+    out = np.empty(arrays[0].shape, dtype=bool)
+    _overlap_kernel(*(np.ascontiguousarray(a).ravel() for a in arrays), size_m / 2, out.reshape(-1))
+    return out

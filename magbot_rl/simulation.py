@@ -466,7 +466,7 @@ class Simulation:
         mover_mover = tuple(pair for pair, adr in zip(index.mover_pairs, index.mover_pair_adr) if seen[adr] > 0)
         tiles = tuple(b for b, adr in zip(index.tile_magbots, index.tile_adr) if seen[adr] > 0)
         objects: tuple[tuple[int, str], ...] = ()
-        if len(index.object_adr):
+        if len(index.object_adr) and seen[index.object_adr].any():
             # A pad touching a cube is a grasp, not a collision: only contacts beyond the pads' count.
             touching = sensors[:, index.object_adr] - (sensors[:, index.grasp_adr] * index.grasp_weight).sum(-1)
             objects = tuple(index.objects[i] for i in np.flatnonzero(touching.max(axis=0) > 0))

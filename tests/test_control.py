@@ -1,26 +1,33 @@
-"""The set-point generator: its compiled IK equals the NumPy kinematics, it stops on its target without
+"""The set-point generator: its map is the IK, it stops on its target without
 overshoot, keeps its coordinates within bounds, and honours every mover's limits."""
 
 import numpy as np
 import pytest
 
 from magbot_rl import GEOMETRY, inverse_kinematics, sample_reachable_poses
-from magbot_rl.control import ChannelKind, Channels, MotionLimits, ik_constants, map_points, plan_period
-from magbot_rl.kinematics import movers_from_platform_coordinates, to_platform_coordinates
+from magbot_rl.control import ChannelKind, Channels, MotionLimits, map_points, plan_period
+from magbot_rl.kinematics import ik_constants, to_platform_coordinates
 
 
 @pytest.mark.parametrize("single_track", [False, True])
-def test_compiled_ik_equals_the_numpy_kinematics(single_track):
+def test_magbot_channel_map_is_the_ik_and_extends_it_smoothly(single_track):
     poses = sample_reachable_poses(np.random.default_rng(4), 2000, single_track=single_track)
     coords = to_platform_coordinates(poses)
-    compiled = map_points(ChannelKind.MAGBOT, coords, single_track)
-    np.testing.assert_allclose(compiled, inverse_kinematics(poses, single_track=single_track), atol=1e-12)
-    outside = coords + np.random.default_rng(5).normal(0, 0.2, coords.shape)  # past the workspace edges too
     np.testing.assert_allclose(
-        map_points(ChannelKind.MAGBOT, outside, single_track),
-        movers_from_platform_coordinates(outside, single_track=single_track),
+        map_points(ChannelKind.MAGBOT, coords, single_track),
+        inverse_kinematics(poses, single_track=single_track),
         atol=1e-12,
     )
+    # Past alpha = 0 the reach -n sin(alpha) turns negative (the gripper crosses under the platform) instead of
+    # folding back, and above z_p_max the height is held at the top.
+    edge = coords[:1].copy()
+    edge[0, 3], edge[0, 2] = 0.0, GEOMETRY.z_p_max
+    beyond = edge.copy()
+    beyond[0, 3], beyond[0, 2] = 1e-3, GEOMETRY.z_p_max + 0.01
+    step = map_points(ChannelKind.MAGBOT, beyond, single_track) - map_points(ChannelKind.MAGBOT, edge, single_track)
+    gamma = edge[0, 5]
+    away = np.array([np.sin(gamma), -np.cos(gamma)])  # from the gripper towards mover 3
+    np.testing.assert_allclose(step[0, :, :2] @ away, -GEOMETRY.n * np.sin(1e-3), atol=1e-12)
 
 
 def _mover_channel(start, target):
