@@ -1,9 +1,10 @@
-"""Evaluate a checkpoint or the scripted expert (not yet available: see the project's open issues)."""
+"""Evaluate a checkpoint or the scripted expert: ``python eval.py RUN_DIR_or_CHECKPOINT [--episodes 100]
+[--deterministic] [--seed N] [--video PATH.mp4] [--json PATH] [--plot PATH.png]``, or
+``python eval.py --policy scripted --env ID``."""
 
 import sys
 
+from magbot_rl.evaluation import main
+
 if __name__ == "__main__":
-    sys.exit(
-        "eval.py is not yet available: the RL environments and the training tooling are still being built. "
-        "Try the simulation demo meanwhile: python -m magbot_rl.demo"
-    )
+    sys.exit(main())

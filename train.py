@@ -1,9 +1,9 @@
-"""Train a policy from a YAML config (not yet available: see the project's open issues)."""
+"""Train a policy on a MagBot environment: ``python train.py [CONFIG.yaml] [--set key=value ...] [--seed N]
+[--run-dir DIR] [--resume PATH]``. With no config it trains the default one (Reach with SAC)."""
 
 import sys
 
+from magbot_rl.training import main
+
 if __name__ == "__main__":
-    sys.exit(
-        "train.py is not yet available: the RL environments and the training tooling are still being built. "
-        "Try the simulation demo meanwhile: python -m magbot_rl.demo"
-    )
+    sys.exit(main())

@@ -1,7 +1,8 @@
 """Speed of the environments: ``env.step`` versus the raw physics it contains.
 
-Each environment runs its scripted expert for whole episodes; then every episode's physics is replayed from its
-own start state with plain ``mj_step`` and the very controls the environment applied, one step at a time.
+Each environment runs its scripted expert; right after every ``env.step`` its 40 physics steps are replayed from
+the same start state with plain ``mj_step`` and the very controls the step applied, so that both timings share
+the machine's load of the moment (this machine's speed drifts by a factor of several within minutes).
 Run: ``MUJOCO_GL=egl python benchmarks/bench_envs.py [--repeats 5] [--steps 400]``; medians over the repeats.
 """
 
@@ -22,39 +23,34 @@ SPEC = mujoco.mjtState.mjSTATE_INTEGRATION  # full physics state plus the solver
 
 
 def measure(env_id: str, mode: str, n_steps: int, seed: int) -> tuple[float, float]:
-    """Seconds per env step, and per the same 40 physics steps replayed raw."""
+    """Seconds per env step, and per the same 40 physics steps replayed raw right after each env step."""
     env = gym.make(env_id, action_mode=mode)
     sim = env.unwrapped.sim
+    replay = mujoco.MjData(sim.model)
     expert = expert_for(env)
-    episodes, env_seconds = [], 0.0
+    env_seconds = raw_seconds = worst = 0.0
+    start = np.zeros(mujoco.mj_stateSize(sim.model, SPEC))
     obs, _ = env.reset(seed=seed)
     expert.reset()
-    start, controls = np.zeros(mujoco.mj_stateSize(sim.model, SPEC)), []
-    mujoco.mj_getState(sim.model, sim.data, start, SPEC)
-    body_pos = sim.model.body_pos.copy()  # resets may move static bodies (pedestals)
     for step in range(n_steps):
         action = expert(obs)
+        mujoco.mj_getState(sim.model, sim.data, start, SPEC)
         begin = time.perf_counter()
         obs, _, terminated, truncated, _ = env.step(action)
         env_seconds += time.perf_counter() - begin
-        controls.append(sim.last_controls())
-        if terminated or truncated or step == n_steps - 1:
-            episodes.append((start.copy(), body_pos, np.concatenate(controls), sim.data.qpos.copy()))
+        # The same physics, replayed from the same state with the controls the step applied: interleaved with
+        # the env steps, both see the same machine load.
+        mujoco.mj_setState(sim.model, replay, start, SPEC)
+        controls = sim.last_controls()
+        begin = time.perf_counter()
+        for ctrl in controls:
+            replay.ctrl[:] = ctrl
+            mujoco.mj_step(sim.model, replay)
+        raw_seconds += time.perf_counter() - begin
+        worst = max(worst, np.abs(replay.qpos - sim.data.qpos).max())
+        if terminated or truncated:
             obs, _ = env.reset(seed=seed + step + 1)
             expert.reset()
-            mujoco.mj_getState(sim.model, sim.data, start, SPEC)
-            body_pos, controls = sim.model.body_pos.copy(), []
-    raw_seconds = 0.0
-    worst = 0.0
-    for state, body_pos, episode_controls, final_qpos in episodes:
-        sim.model.body_pos[:] = body_pos
-        mujoco.mj_setState(sim.model, sim.data, state, SPEC)
-        begin = time.perf_counter()
-        for ctrl in episode_controls:
-            sim.data.ctrl[:] = ctrl
-            mujoco.mj_step(sim.model, sim.data)
-        raw_seconds += time.perf_counter() - begin
-        worst = max(worst, np.abs(sim.data.qpos - final_qpos).max())
     if worst > 1e-6:
         print(f"warning: the replay of {env_id} drifted from the environment's run by {worst:.2e}")
     env.close()

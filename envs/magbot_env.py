@@ -77,6 +77,11 @@ class MagBotEnv(gym.Env):
         self._viewer = None
         self._steps = 0
 
+    @property
+    def control_period_s(self) -> float:
+        """Simulated seconds per step."""
+        return self.sim.control_period_s
+
     # ------------------------------------------------------------------ spaces and observations
     def _observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         size_x, size_y = self.sim.scene.layout.size_m

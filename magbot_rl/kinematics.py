@@ -109,6 +109,8 @@ def _ik_kernel(coords, signs, constants, out):
 def _batch(values: np.ndarray, single_track: np.ndarray | bool) -> tuple[np.ndarray, np.ndarray]:
     """Flattened ``(N, 7)`` poses and ``(N,)`` mode signs (-1 single-track) for the compiled kernels."""
     flat = np.ascontiguousarray(values, dtype=float).reshape(-1, 7)
+    if isinstance(single_track, (bool, np.bool_)):
+        return flat, np.full(len(flat), -1.0 if single_track else 1.0)
     signs = np.broadcast_to(np.where(single_track, -1.0, 1.0), values.shape[:-1]).reshape(-1)
     return flat, np.ascontiguousarray(signs, dtype=float)
 

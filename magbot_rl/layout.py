@@ -64,7 +64,9 @@ class TileLayout:
         against each hole square). Touching an edge counts as on the tiles. Compiled: the simulation runs this
         for every mover at every physics step of a control period.
         """
-        x, y, yaw = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, yaw)))
+        x, y, yaw = (np.asarray(v, dtype=float) for v in (x, y, yaw))
+        if not x.shape == y.shape == yaw.shape:
+            x, y, yaw = np.broadcast_arrays(x, y, yaw)
         out = np.empty(x.shape, dtype=bool)
         size_x, size_y = self.size_m
         _footprints_kernel(

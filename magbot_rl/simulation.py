@@ -58,9 +58,10 @@ def _magbot_channel(coords: np.ndarray, single_track: bool) -> Channels:
     )  # fmt: skip
 
 
-def _mover_channel(start: np.ndarray) -> Channels:
+def _mover_channels(starts: np.ndarray) -> Channels:
+    """One channel per mover ``(n_movers, 3)``, planned together."""
     return Channels(
-        ChannelKind.MOVER, start[None].copy(), np.zeros((1, 3)), start[None].copy(), np.array([False]),
+        ChannelKind.MOVER, starts.copy(), np.zeros_like(starts), starts.copy(), np.zeros(len(starts), dtype=bool),
         -_UNBOUNDED, _UNBOUNDED,
     )  # fmt: skip
 
@@ -278,7 +279,7 @@ class Simulation:
         # mover (its own x, y, gamma). A MagBot's mover channels follow its plan unless it takes raw commands.
         coords = to_platform_coordinates(poses, self.scene.z_m)
         self._magbot_channels = [_magbot_channel(c, bool(mode)) for c, mode in zip(coords, modes)]
-        self._mover_channels = [_mover_channel(start) for start in movers]
+        self._mover_channels = _mover_channels(movers)
         self._raw = np.zeros(len(poses), dtype=bool)  # MagBots driven by raw mover commands
         self._pending: list[tuple[np.ndarray, bool] | None] = [None] * len(poses)  # mode switches under way
         self._mover_q = movers.copy()
@@ -374,12 +375,11 @@ class Simulation:
         for k, target in zip(indices, targets):
             if k < 3 * len(self._raw):
                 self._raw[k // 3], self._pending[k // 3] = True, None
-            self._mover_channels[k].target[0] = target
+            self._mover_channels.target[k] = target
 
     def _resume_pose_control(self, magbot: int) -> None:
-        rows = range(3 * magbot, 3 * magbot + 3)
-        movers = np.stack([self._mover_channels[k].q[0] for k in rows])
-        rates = np.stack([self._mover_channels[k].v[0] for k in rows])
+        rows = slice(3 * magbot, 3 * magbot + 3)
+        movers, rates = self._mover_channels.q[rows], self._mover_channels.v[rows]
         channel, z_m = self._magbot_channels[magbot], self.scene.z_m
         try:
             pose, single_track = forward_kinematics(movers, z_m, channel.q[0, 5])  # gamma on the same turn
@@ -408,12 +408,13 @@ class Simulation:
             _, movers = plan_period(channel, self.limits, period, steps)
             plan[:, 3 * b : 3 * b + 3] = movers[:, 0]
             raw_movers[3 * b : 3 * b + 3] = False
-        for k, channel in enumerate(self._mover_channels):
-            if raw_movers[k]:
-                plan[:, k] = plan_period(channel, self.limits, period, steps)[1][:, 0, 0]
-            else:  # follow the MagBot's plan, so that raw commands can take over smoothly
-                channel.q[0], channel.target[0] = plan[-1, k], plan[-1, k]
-                channel.v[0] = (plan[-1, k] - plan[-2, k]) / dt
+        channels = self._mover_channels
+        if raw_movers.any():
+            plan[:, raw_movers] = plan_period(channels, self.limits, period, steps)[1][:, raw_movers, 0]
+        # The other movers follow their MagBot's plan, so that raw commands can take over smoothly.
+        follow = ~raw_movers
+        channels.q[follow], channels.target[follow] = plan[-1, follow], plan[-1, follow]
+        channels.v[follow] = (plan[-1, follow] - plan[-2, follow]) / dt
         self._mover_q = plan[-1].copy()
         self._last_plan = plan
         return plan

@@ -1,0 +1,25 @@
+# PickPlace (the cube from one pedestal to the other) with TQC and HER, dense reward.
+# Budget and result on the 2-core CPU machine: see README "Training results".
+env:
+  id: MagBot/PickPlace-v0
+  kwargs: {action_mode: gripper}
+algorithm:
+  name: TQC
+  kwargs:
+    learning_starts: 2000
+    gamma: 0.98
+    batch_size: 256
+    buffer_size: 200000
+    learning_rate: 0.001
+    tau: 0.05
+  policy_kwargs:
+    net_arch: [256, 256, 256]
+  her:
+    n_sampled_goal: 4
+    goal_selection_strategy: future
+total_timesteps: 60000
+eval:
+  every_steps: 10000
+  episodes: 10
+checkpoint_every_steps: 20000
+seed: 0

@@ -1,0 +1,27 @@
+# Reach with PPO (on-policy), 4 environments in one process.
+# Budget and result on the 2-core CPU machine: see README "Training results".
+env:
+  id: MagBot/Reach-v0
+  kwargs: {action_mode: gripper}
+  n_envs: 4
+  vec_env: dummy
+  normalize_observation: true
+algorithm:
+  name: PPO
+  kwargs:
+    n_steps: 256
+    batch_size: 256
+    n_epochs: 10
+    gamma: 0.95
+    gae_lambda: 0.95
+    learning_rate: 0.0003
+    ent_coef: 0.0
+  policy_kwargs:
+    net_arch: [128, 128]
+    log_std_init: -0.5
+total_timesteps: 200000
+eval:
+  every_steps: 20000
+  episodes: 20
+checkpoint_every_steps: 50000
+seed: 0

@@ -1,0 +1,196 @@
+"""train.py and eval.py through their real command lines, with tiny budgets; config validation."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from magbot_rl.config import ConfigError, load_config
+from magbot_rl.evaluation import wilson_interval
+from magbot_rl.tasks import COLLISION_KINDS
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["--set", "eval.every_steps=128", "--set", "eval.episodes=1", "--set", "checkpoint_every_steps=128"]
+
+
+def run(script: str, *args, timeout: float = 600) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    command = [sys.executable, str(ROOT / script), *map(str, args)]
+    return subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def run_folder(output: str) -> Path:
+    line = next(line for line in output.splitlines() if line.startswith("run folder: "))
+    return Path(line.removeprefix("run folder: "))
+
+
+def checkpoint_steps(run_dir: Path) -> list[int]:
+    return sorted(int(p.name.split("_")[1]) for p in (run_dir / "checkpoints").glob("model_*_steps.zip"))
+
+
+@pytest.mark.parametrize(
+    "config, extra",
+    [
+        # on-policy, normalised observations, two envs: 256 steps = 2 rollouts of 64 steps x 2 envs
+        ("configs/reach_ppo.yaml", ["--set", "algorithm.kwargs.n_steps=64", "--set", "algorithm.kwargs.batch_size=64",
+                                    "--set", "env.n_envs=2"]),
+        # off-policy with HER on the goal-conditioned pick-and-place
+        ("configs/pickplace_her.yaml", ["--set", "algorithm.kwargs.learning_starts=250",
+                                        "--set", "algorithm.kwargs.batch_size=32"]),
+    ],
+)  # fmt: skip
+def test_train_checkpoint_resume_eval(tmp_path, config, extra):
+    first = run("train.py", config, "--set", "total_timesteps=256", *TINY, *extra, "--run-dir", str(tmp_path),
+                "--no-progress")  # fmt: skip
+    assert first.returncode == 0, first.stderr[-3000:]
+    run_dir = run_folder(first.stdout)
+    assert run_dir.parent.name == Path(config).stem and run_dir.name.endswith("-seed0")
+    for name in ("config.yaml", "command.txt", "final_model.zip", "best_model.zip", "eval/evaluations.npz"):
+        assert (run_dir / name).is_file(), name
+    assert list((run_dir / "tb").rglob("events.out.tfevents.*"))
+    assert list((run_dir / "monitor").glob("*.monitor.csv"))
+    assert checkpoint_steps(run_dir) == [128, 256]
+    saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    assert saved["total_timesteps"] == 256 and saved["env"]["id"] == load_config(ROOT / config).env.id
+    if saved["env"]["normalize_observation"]:
+        assert (run_dir / "vecnormalize.pkl").is_file()
+        assert (run_dir / "checkpoints/vecnormalize_256_steps.pkl").is_file()
+    if saved["algorithm"]["her"] is not None:
+        assert (run_dir / "checkpoints/replay_buffer_256_steps.pkl").is_file()
+
+    resumed = run("train.py", "--resume", str(run_dir), "--set", "total_timesteps=512", "--no-progress")
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert run_folder(resumed.stdout) == run_dir
+    assert checkpoint_steps(run_dir) == [128, 256, 384, 512]  # the step count continued from 256
+    assert "trained 512 steps" in resumed.stdout
+    assert len((run_dir / "command.txt").read_text().splitlines()) == 2
+    evaluations = np.load(run_dir / "eval/evaluations.npz")
+    assert list(evaluations["timesteps"]) == [128, 256, 384, 512]  # the history was kept
+
+    report, video, plot = tmp_path / "eval.json", tmp_path / "episodes.mp4", tmp_path / "curves.png"
+    evaluated = run("eval.py", str(run_dir), "--episodes", "2", "--deterministic", "--json", str(report),
+                    "--video", str(video), "--video-episodes", "1", "--plot", str(plot))  # fmt: skip
+    assert evaluated.returncode == 0, evaluated.stderr[-3000:]
+    metrics = json.loads(report.read_text())
+    assert metrics["episodes"] == 2 and 0.0 <= metrics["success_rate"] <= 1.0
+    assert set(metrics["collisions_per_episode"]) == set(COLLISION_KINDS)
+    assert 0.0 < metrics["tracking_error_mean_mm"] < 50.0
+    assert "success rate" in evaluated.stdout
+    assert video.stat().st_size > 10_000 and plot.stat().st_size > 10_000
+
+
+def test_eval_scripted_expert_reports_the_papers_measure(tmp_path):
+    report = tmp_path / "expert.json"
+    result = run("eval.py", "--policy", "scripted", "--env", "MagBot/Reach-v0", "--episodes", "3", "--json", report)
+    assert result.returncode == 0, result.stderr[-3000:]
+    metrics = json.loads(report.read_text())
+    assert metrics["success_rate"] == 1.0 and metrics["time_per_success_s"] > 0
+    assert metrics["products_per_hour"] == pytest.approx(3600 / metrics["time_per_success_s"])
+
+
+def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    process = subprocess.Popen(
+        [sys.executable, str(ROOT / "train.py"), "configs/reach_sac.yaml", "--set", "total_timesteps=100000",
+         "--set", "eval.every_steps=0", "--set", "algorithm.kwargs.learning_starts=50", "--run-dir", str(tmp_path),
+         "--no-progress"],
+        cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.time() + 300
+    monitor = None
+    while time.time() < deadline:  # wait until training runs: the first episode (100 steps) was logged
+        files = list(tmp_path.rglob("0.monitor.csv"))
+        if files and len(files[0].read_text().splitlines()) > 2:
+            monitor = files[0]
+            break
+        time.sleep(0.5)
+    assert monitor is not None, "training did not start"
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=120)
+    assert process.returncode == 0, stderr[-3000:]
+    assert "Traceback" not in stderr and "interrupted at step" in stdout
+    run_dir = monitor.parent.parent
+    steps = checkpoint_steps(run_dir)
+    assert len(steps) == 1 and 100 <= steps[0] < 100000
+    assert (run_dir / f"checkpoints/replay_buffer_{steps[0]}_steps.pkl").is_file()
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("env.n_env=2", "unknown config key 'env.n_env'"),
+        ("env.n_envs=two", "config key 'env.n_envs': expected int"),
+        ("env.id=MagBot/Fly-v0", "config key 'env.id': unknown env id 'MagBot/Fly-v0'"),
+        ("algorithm.kwargs.learning_rat=0.1", "unknown config key 'algorithm.kwargs.learning_rat'"),
+        ("algorithm.kwargs.gamma=high", "config key 'algorithm.kwargs.gamma': expected float"),
+        ("algorithm.name=DQN", "config key 'algorithm.name': 'DQN' is not allowed"),
+        ("env.kwargs.tolerance=0.1", "unknown config key 'env.kwargs.tolerance'"),
+        ("env.kwargs.action_mode=joints", "config key 'env.kwargs.action_mode'"),
+        ("algorithm.policy_kwargs.activation_fn=sigmoid", "algorithm.policy_kwargs.activation_fn"),
+        ("algorithm.her={}", "config key 'algorithm.her': MagBot/Reach-v0 is not goal-conditioned"),
+        ("total_timesteps=0", "config key 'total_timesteps': must be at least 1"),
+    ],
+)
+def test_config_errors_name_the_key(override, message):
+    with pytest.raises(ConfigError, match=message.replace("(", r"\(")):
+        load_config(ROOT / "configs/reach_sac.yaml", [override])
+
+
+def test_her_needs_learning_to_start_after_the_first_episode():
+    with pytest.raises(ConfigError, match="'algorithm.kwargs.learning_starts': with HER it must be at least"):
+        load_config(ROOT / "configs/pickplace_her.yaml", ["algorithm.kwargs.learning_starts=100"])
+
+
+def test_config_errors_fail_fast_on_the_command_line(tmp_path):
+    start = time.perf_counter()
+    result = run("train.py", "configs/reach_sac.yaml", "--set", "env.n_env=2", "--run-dir", str(tmp_path))
+    assert result.returncode == 2 and "unknown config key 'env.n_env'" in result.stderr
+    assert "Traceback" not in result.stderr and not list(tmp_path.iterdir())  # nothing was built
+    assert time.perf_counter() - start < 120
+    malformed = tmp_path / "bad.yaml"
+    malformed.write_text("env: [unclosed\n")
+    result = run("train.py", str(malformed))
+    assert result.returncode == 2 and "not valid YAML" in result.stderr
+
+
+def test_every_shipped_config_is_valid():
+    configs = sorted((ROOT / "configs").glob("*.yaml"))
+    assert len(configs) >= 5
+    for path in configs:
+        assert load_config(path).name == path.stem
+
+
+def test_eval_errors(tmp_path):
+    missing = run("eval.py", str(tmp_path / "nope.zip"))
+    assert missing.returncode == 2 and "does not exist" in missing.stderr
+    corrupt = tmp_path / "run" / "final_model.zip"
+    corrupt.parent.mkdir()
+    corrupt.write_bytes(b"not a zip")
+    (tmp_path / "run" / "config.yaml").write_text(yaml.safe_dump({"env": {"id": "MagBot/Reach-v0"}}))
+    result = run("eval.py", str(tmp_path / "run"))
+    assert result.returncode == 2 and "not a Stable-Baselines3 model" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_eval_rejects_a_checkpoint_of_another_env(tmp_path):
+    from stable_baselines3 import SAC
+
+    from magbot_rl.training import make_env
+
+    model = SAC("MlpPolicy", make_env("MagBot/Reach-v0", {}), learning_starts=0, buffer_size=100)
+    model.save(tmp_path / "reach.zip")
+    result = run("eval.py", str(tmp_path / "reach.zip"), "--env", "MagBot/SingleTrack-v0", "--episodes", "1")
+    assert result.returncode == 2 and "was trained with observation space" in result.stderr
+
+
+def test_wilson_interval():
+    low, high = wilson_interval(95, 100)
+    assert low == pytest.approx(0.8883, abs=1e-3) and high == pytest.approx(0.9785, abs=1e-3)
+    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
