@@ -13,11 +13,11 @@ algorithm:
     learning_rate: 0.001
     tau: 0.05
   policy_kwargs:
-    net_arch: [256, 256, 256]
+    net_arch: [256, 256]
   her:
     n_sampled_goal: 4
     goal_selection_strategy: future
-total_timesteps: 60000
+total_timesteps: 40000
 eval:
   every_steps: 10000
   episodes: 10

@@ -19,9 +19,9 @@ algorithm:
   policy_kwargs:
     net_arch: [128, 128]
     log_std_init: -0.5
-total_timesteps: 200000
+total_timesteps: 100000
 eval:
-  every_steps: 20000
+  every_steps: 10000
   episodes: 20
-checkpoint_every_steps: 50000
+checkpoint_every_steps: 20000
 seed: 0

@@ -14,6 +14,7 @@ per-call overhead would cost more than the physics it drives. Its IK is :func:`m
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -43,8 +44,9 @@ class MotionLimits:
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"MotionLimits.{name} must be a positive finite number, got {value}")
 
-    def as_array(self) -> np.ndarray:
-        """``(4,)`` speed, acceleration, yaw rate, yaw acceleration."""
+    @functools.cached_property
+    def array(self) -> np.ndarray:
+        """``(4,)`` speed, acceleration, yaw rate, yaw acceleration (shared: never write to it)."""
         return np.array([self.speed_m_s, self.accel_m_s2, self.yaw_rate_rad_s, self.yaw_accel_rad_s2])
 
 
@@ -225,7 +227,7 @@ def plan_period(
     """
     c, n_coords, m = channels.q.shape[0], channels.q.shape[1], channels.n_movers
     constants = channels.constants
-    signs = np.where(channels.single_track, -1.0, 1.0).astype(float).reshape(c)
+    signs = 1.0 - 2.0 * channels.single_track  # -1 single-track
     if channels.jacobians is None:
         channels.jacobians, channels.bends = np.empty((c, m, 3, n_coords)), np.empty(c)
         work = np.empty((4, max(m, 3), max(n_coords, 3)))
@@ -237,7 +239,7 @@ def plan_period(
     movers = np.empty((n_substeps + 1, c, m, 3))
     v_next = np.empty_like(channels.v)
     _plan_kernel(
-        int(channels.kind), channels.q, channels.v, channels.target, signs, constants, limits.as_array(),
+        int(channels.kind), channels.q, channels.v, channels.target, signs, constants, limits.array,
         period_s, channels.lower, channels.upper, channels.jacobians, channels.bends, q_sub, v_next, movers,
     )  # fmt: skip
     channels.q, channels.v = q_sub[-1].copy(), v_next

@@ -55,30 +55,21 @@ class TileLayout:
         """Centres ``(H, 2)`` (m) of the holes inside the grid's bounding rectangle."""
         return (np.argwhere(~self.mask) + 0.5) * self.tile_size_m
 
-    def footprints_on_tiles(
-        self, x: np.ndarray, y: np.ndarray, yaw: np.ndarray, size_m: float = MOVER.mover_size_m
-    ) -> np.ndarray:
-        """Whether square footprints at ``x``, ``y`` (m), ``yaw`` (rad), all ``(...)``, lie wholly on tiles.
+    def footprints_on_tiles(self, poses: np.ndarray, size_m: float = MOVER.mover_size_m) -> np.ndarray:
+        """Whether square footprints at ``poses`` ``(..., 3)`` of x, y (m), yaw (rad) lie wholly on tiles ``(...)``.
 
         Exact: the footprint must lie inside the grid's rectangle and overlap no hole (separating-axis test
         against each hole square). Touching an edge counts as on the tiles. Compiled: the simulation runs this
         for every mover at every physics step of a control period.
         """
-        x, y, yaw = (np.asarray(v, dtype=float) for v in (x, y, yaw))
-        if not x.shape == y.shape == yaw.shape:
-            x, y, yaw = np.broadcast_arrays(x, y, yaw)
-        out = np.empty(x.shape, dtype=bool)
+        poses = np.asarray(poses, dtype=float)
+        if poses.ndim == 0 or poses.shape[-1] != 3:
+            raise ValueError(f"poses must have shape (..., 3) of x, y, yaw, got {poses.shape}")
+        flat = np.ascontiguousarray(poses).reshape(-1, 3)
+        out = np.empty(len(flat), dtype=bool)
         size_x, size_y = self.size_m
-        _footprints_kernel(
-            x.ravel(), y.ravel(), yaw.ravel(), size_m / 2, self.tile_size_m / 2, size_x, size_y,
-            self.hole_centres_m, out.reshape(-1),
-        )  # fmt: skip
-        return out
-
-    def footprint_on_tiles(self, xy: np.ndarray, yaw: np.ndarray, size_m: float = MOVER.mover_size_m) -> np.ndarray:
-        """:meth:`footprints_on_tiles` for centres ``(..., 2)``."""
-        xy = np.asarray(xy, dtype=float)
-        return self.footprints_on_tiles(xy[..., 0], xy[..., 1], np.asarray(yaw, dtype=float), size_m)
+        _footprints_kernel(flat, size_m / 2, self.tile_size_m / 2, size_x, size_y, self.hole_centres_m, out)
+        return out.reshape(poses.shape[:-1])
 
 
 @numba.njit(cache=True)
@@ -105,9 +96,9 @@ def footprint_clear(x, y, yaw, half, tile_half, size_x, size_y, holes) -> bool:
 
 
 @numba.njit(cache=True)
-def _footprints_kernel(x, y, yaw, half, tile_half, size_x, size_y, holes, out):
-    for i in range(x.shape[0]):
-        out[i] = footprint_clear(x[i], y[i], yaw[i], half, tile_half, size_x, size_y, holes)
+def _footprints_kernel(poses, half, tile_half, size_x, size_y, holes, out):
+    for i in range(poses.shape[0]):
+        out[i] = footprint_clear(poses[i, 0], poses[i, 1], poses[i, 2], half, tile_half, size_x, size_y, holes)
 
 
 @numba.njit(cache=True)

@@ -77,7 +77,7 @@ class SceneConfig:
             if flags:
                 raise ValueError(f"magbots[{index}].pose {magbot.pose} breaks {describe_limits(flags)}")
         starts = self.initial_movers()
-        on_tiles = self.layout.footprint_on_tiles(starts[:, :2], starts[:, 2])
+        on_tiles = self.layout.footprints_on_tiles(starts)
         if not on_tiles.all():
             raise ValueError(f"movers {np.flatnonzero(~on_tiles).tolist()} start off the tile layout")
         for a in range(len(starts)):

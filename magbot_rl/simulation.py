@@ -104,6 +104,7 @@ class _Index:
     mover_qpos: np.ndarray  # (n_movers, 6)
     mover_dof: np.ndarray  # (n_movers, 6)
     mover_actuator: np.ndarray  # (n_movers, 6)
+    mover_planar_state: np.ndarray  # (n_movers, 3) x, y, yaw columns of a recorded full-physics state
     planar_yaw_actuators: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))  # x, y, gamma ids
     planar_yaw_feedforward_s: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (n_movers, 3)
     magbot_joints: list[dict[str, tuple[int, int]]] = field(default_factory=list)  # name -> (qpos adr, width)
@@ -133,7 +134,8 @@ def _build_index(model: mujoco.MjModel, config: SceneConfig) -> _Index:
     dof = np.array([[model.joint(f"mover{k}/{a}").dofadr[0] for a in MOVER_JOINTS] for k in range(n)])
     act = np.array([[model.actuator(f"mover{k}/{a}").id for a in MOVER_JOINTS] for k in range(n)])
     feedforward = -model.actuator_biasprm[act, 2] / model.actuator_gainprm[act, 0]
-    index = _Index(qpos, dof, act, act[:, [0, 1, 5]].ravel(), feedforward[:, [0, 1, 5]])
+    state = 1 + qpos[:, [0, 1, 5]]  # mjSTATE_FULLPHYSICS starts with the time, then qpos
+    index = _Index(qpos, dof, act, state, act[:, [0, 1, 5]].ravel(), feedforward[:, [0, 1, 5]])
     joint_names = list(magbot_joint_positions(np.array(config.magbots[0].pose), False).keys()) if config.magbots else []
     for b in range(len(config.magbots)):
         index.magbot_joints.append({name: _joint_address(model, f"magbot{b}/{name}") for name in joint_names})
@@ -455,11 +457,7 @@ class Simulation:
 
     def _collisions(self) -> Collisions:
         index = self._index
-        qpos = self._states[0, :, 1 : 1 + self.model.nq]
-        columns = index.mover_qpos
-        on_tiles = self.scene.layout.footprints_on_tiles(
-            qpos[:, columns[:, 0]], qpos[:, columns[:, 1]], qpos[:, columns[:, 5]]
-        )
+        on_tiles = self.scene.layout.footprints_on_tiles(self._states[0][:, index.mover_planar_state])
         sensors = self._sensors[0]
         seen = sensors.max(axis=0)
         if on_tiles.all() and not seen.any():

@@ -486,6 +486,7 @@ class SingleTrackTask(Task):
         sim.reset(magbot_poses=start[None])
         lane_y = ONCOMING_LANE_Y_M[c.corridor_tiles]
         self.route = np.array([ONCOMING_WAIT, (ONCOMING_WAIT[0], lane_y), (PARKING_A[0], lane_y), PARKING_A])
+        self.leg_lengths_m = np.linalg.norm(np.diff(self.route, axis=0), axis=1).tolist()
         self.depart_s = sim.time_s + rng.uniform(*c.oncoming_start_s)
         self.speed = rng.uniform(*c.oncoming_speed_m_s)
         self.goal = np.array([AREA_B_X_M + 0.345 + 0.02])  # platform x with every mover inside area B
@@ -498,8 +499,7 @@ class SingleTrackTask(Task):
     def oncoming_schedule(self, time_s: float) -> np.ndarray:
         """Planned (x, y) of the oncoming mover at simulated time ``time_s``: along its route at constant speed."""
         travelled = max(time_s - self.depart_s, 0.0) * self.speed
-        for a, b in zip(self.route[:-1], self.route[1:]):
-            length = float(np.linalg.norm(b - a))
+        for a, b, length in zip(self.route[:-1], self.route[1:], self.leg_lengths_m):
             if travelled <= length:
                 return a + (b - a) * (travelled / length)
             travelled -= length

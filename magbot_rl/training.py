@@ -20,6 +20,7 @@ import functools
 import re
 import shlex
 import sys
+import time
 from collections import defaultdict
 from pathlib import Path
 
@@ -276,6 +277,7 @@ def train(config: TrainConfig, root: str | Path = "runs", resume: str | Path | N
         model.set_random_seed(seed)
     callbacks = _callbacks(config, run_dir, eval_env, run_dir / "eval" / "evaluations.npz" if checkpoint else None)
     remaining = max(config.total_timesteps - model.num_timesteps, 0)
+    started = time.perf_counter()
     try:
         model.learn(
             remaining, callback=callbacks, tb_log_name=config.algorithm.name, reset_num_timesteps=checkpoint is None,
@@ -291,7 +293,8 @@ def train(config: TrainConfig, root: str | Path = "runs", resume: str | Path | N
     save_checkpoint(model, run_dir)
     if model.get_vec_normalize_env() is not None:
         model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))
-    print(f"trained {model.num_timesteps} steps: {run_dir / 'final_model.zip'}")
+    elapsed = time.perf_counter() - started
+    print(f"trained {model.num_timesteps} steps ({remaining} in {elapsed:.0f} s): {run_dir / 'final_model.zip'}")
     _close(venv, eval_env)
     return run_dir
 
