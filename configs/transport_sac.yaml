@@ -11,7 +11,7 @@ algorithm:
     buffer_size: 200000
   policy_kwargs:
     net_arch: [256, 256]
-total_timesteps: 60000
+total_timesteps: 50000
 eval:
   every_steps: 10000
   episodes: 10

@@ -296,16 +296,42 @@ def check_workspace(
     """
     pose = require_finite(pose, "pose", POSE_FIELDS)
     flat, signs = _batch(pose, single_track)
-    if layout is None:
-        extent, holes = (-1.0, -1.0, -1.0), np.zeros((0, 2))  # no tile check
-    else:
-        extent, holes = (layout.tile_size_m / 2, *layout.size_m), layout.hole_centres_m
     flags = np.empty(len(flat), dtype=np.int64)
-    _workspace_kernel(
-        flat, signs, z_m, ik_constants(geometry), _workspace_constants(geometry), mover_size_m / 2,
-        np.array(extent), holes, flags,
-    )  # fmt: skip
+    _workspace_kernel(flat, signs, z_m, *_workspace_arguments(layout, geometry, mover_size_m), flags)
     return flags.reshape(pose.shape[:-1])
+
+
+def reachable_fraction(
+    start: np.ndarray,
+    end: np.ndarray,
+    single_track: bool = False,
+    layout: TileLayout | None = None,
+    z_m: float = MOVER.z_m,
+    geometry: MagBotGeometry = GEOMETRY,
+    mover_size_m: float = MOVER.mover_size_m,
+    bisections: int = 8,
+) -> tuple[float, bool]:
+    """How far along the segment from pose ``start`` to pose ``end`` (both ``(7,)``) the workspace reaches.
+
+    Returns ``t`` in [0, 1] (1: ``end`` passes :func:`check_workspace`; else the last passing point found by
+    ``bisections`` halvings, 0 if none) and whether any point found passes (``t > 0`` or ``start`` itself).
+    """
+    start = np.ascontiguousarray(require_finite(start, "start", POSE_FIELDS).reshape(7))
+    end = np.ascontiguousarray(require_finite(end, "end", POSE_FIELDS).reshape(7))
+    sign = -1.0 if single_track else 1.0
+    return _segment_kernel(start, end, sign, z_m, *_workspace_arguments(layout, geometry, mover_size_m), bisections)
+
+
+def _workspace_arguments(layout: TileLayout | None, geometry: MagBotGeometry, mover_size_m: float) -> tuple:
+    """Geometry, limits, half mover size, tile extent (negative: no tile check) and holes for the kernels."""
+    if layout is None:
+        extent, holes = _NO_TILES, np.zeros((0, 2))
+    else:
+        extent, holes = layout.extent_m, layout.hole_centres_m
+    return ik_constants(geometry), _workspace_constants(geometry), mover_size_m / 2, extent, holes
+
+
+_NO_TILES = np.full(3, -1.0)
 
 
 @functools.lru_cache(maxsize=4)
@@ -318,41 +344,59 @@ def _workspace_constants(g: MagBotGeometry) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _workspace_kernel(poses, signs, z_m, constants, limits, half, extent, holes, out):
-    """:class:`Limit` flags ``out`` (N,) of poses ``(N, 7)``; ``extent`` (tile half size, size x, size y) < 0
-    skips the tile check."""
+def _pose_flags(pose, sign, z_m, constants, limits, half, extent, holes, q, movers) -> int:
+    """:class:`Limit` flags of one pose ``(7,)``; ``q`` (7,) and ``movers`` (3, 3) are scratch space."""
     zp_min, zp_max, height_tol, alpha_min, alpha_max, f_max, tol, tip_ratio, clearance = limits
     n, (tile_half, size_x, size_y) = constants[7], extent
+    z_p = pose[2] - n * math.cos(pose[3]) - z_m
+    flags = 0
+    if z_p < zp_min - height_tol or z_p > zp_max + height_tol:
+        flags |= _HEIGHT
+    if pose[3] < alpha_min - tol or pose[3] > alpha_max + tol:
+        flags |= _ALPHA
+    if pose[6] < -tol or pose[6] > f_max + tol:
+        flags |= _OPENING
+    if pose[2] - (clearance + tip_ratio * (z_p + z_m)) / (1.0 + tip_ratio) < -tol:
+        flags |= _TOO_LOW  # see lowest_safe_gripper_height
+    # Mover checks at the platform height clipped into range: where the movers of such a pose would go.
+    q[:] = pose
+    q[2] = min(max(z_p, zp_min), zp_max)
+    ik_point(q, sign, constants, movers)
+    for a, b in ((0, 1), (0, 2), (1, 2)):
+        dx, dy = movers[b, 0] - movers[a, 0], movers[b, 1] - movers[a, 1]
+        # Centres further apart than two half-diagonals never overlap: skip the exact test.
+        if dx * dx + dy * dy < 8.0 * half * half and square_pair_overlaps(dx, dy, movers[a, 2], movers[b, 2], half):
+            flags |= _OVERLAP
+    if tile_half >= 0.0:
+        for k in range(3):
+            if not footprint_clear(movers[k, 0], movers[k, 1], movers[k, 2], half, tile_half, size_x, size_y, holes):
+                flags |= _OFF_TILES
+                break
+    return flags
+
+
+@numba.njit(cache=True)
+def _workspace_kernel(poses, signs, z_m, constants, limits, half, extent, holes, out):
     q, movers = np.empty(7), np.empty((3, 3))
     for i in range(poses.shape[0]):
-        pose = poses[i]
-        z_p = pose[2] - n * math.cos(pose[3]) - z_m
-        flags = 0
-        if z_p < zp_min - height_tol or z_p > zp_max + height_tol:
-            flags |= _HEIGHT
-        if pose[3] < alpha_min - tol or pose[3] > alpha_max + tol:
-            flags |= _ALPHA
-        if pose[6] < -tol or pose[6] > f_max + tol:
-            flags |= _OPENING
-        if pose[2] - (clearance + tip_ratio * (z_p + z_m)) / (1.0 + tip_ratio) < -tol:
-            flags |= _TOO_LOW  # see lowest_safe_gripper_height
-        # Mover checks at the platform height clipped into range: where the movers of such a pose would go.
-        q[:] = pose
-        q[2] = min(max(z_p, zp_min), zp_max)
-        ik_point(q, signs[i], constants, movers)
-        for a, b in ((0, 1), (0, 2), (1, 2)):
-            dx, dy = movers[b, 0] - movers[a, 0], movers[b, 1] - movers[a, 1]
-            # Centres further apart than two half-diagonals never overlap: skip the exact test.
-            if dx * dx + dy * dy < 8.0 * half * half and square_pair_overlaps(dx, dy, movers[a, 2], movers[b, 2], half):
-                flags |= _OVERLAP
-        if tile_half >= 0.0:
-            for k in range(3):
-                if not footprint_clear(
-                    movers[k, 0], movers[k, 1], movers[k, 2], half, tile_half, size_x, size_y, holes
-                ):
-                    flags |= _OFF_TILES
-                    break
-        out[i] = flags
+        out[i] = _pose_flags(poses[i], signs[i], z_m, constants, limits, half, extent, holes, q, movers)
+
+
+@numba.njit(cache=True)
+def _segment_kernel(start, end, sign, z_m, constants, limits, half, extent, holes, bisections):
+    q, movers, point = np.empty(7), np.empty((3, 3)), np.empty(7)
+    if _pose_flags(end, sign, z_m, constants, limits, half, extent, holes, q, movers) == 0:
+        return 1.0, True
+    good, bad = 0.0, 1.0
+    for _ in range(bisections):
+        middle = 0.5 * (good + bad)
+        for d in range(7):
+            point[d] = start[d] + middle * (end[d] - start[d])
+        if _pose_flags(point, sign, z_m, constants, limits, half, extent, holes, q, movers):
+            bad = middle
+        else:
+            good = middle
+    return good, good > 0.0 or _pose_flags(start, sign, z_m, constants, limits, half, extent, holes, q, movers) == 0
 
 
 def describe_limits(flags: int) -> list[str]:

@@ -51,6 +51,11 @@ class TileLayout:
         return self.mask.shape[0] * self.tile_size_m, self.mask.shape[1] * self.tile_size_m
 
     @cached_property
+    def extent_m(self) -> np.ndarray:
+        """``(3,)`` half tile size and the grid's extent in x and y (m), as the compiled checks take them."""
+        return np.array([self.tile_size_m / 2, *self.size_m])
+
+    @cached_property
     def hole_centres_m(self) -> np.ndarray:
         """Centres ``(H, 2)`` (m) of the holes inside the grid's bounding rectangle."""
         return (np.argwhere(~self.mask) + 0.5) * self.tile_size_m
@@ -67,8 +72,8 @@ class TileLayout:
             raise ValueError(f"poses must have shape (..., 3) of x, y, yaw, got {poses.shape}")
         flat = np.ascontiguousarray(poses).reshape(-1, 3)
         out = np.empty(len(flat), dtype=bool)
-        size_x, size_y = self.size_m
-        _footprints_kernel(flat, size_m / 2, self.tile_size_m / 2, size_x, size_y, self.hole_centres_m, out)
+        tile_half, size_x, size_y = self.extent_m
+        _footprints_kernel(flat, size_m / 2, tile_half, size_x, size_y, self.hole_centres_m, out)
         return out.reshape(poses.shape[:-1])
 
 

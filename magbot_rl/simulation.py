@@ -24,6 +24,7 @@ from magbot_rl.kinematics import (
     forward_kinematics,
     from_platform_coordinates,
     inverse_kinematics,
+    reachable_fraction,
     require_finite,
     sample_reachable_poses,
     to_platform_coordinates,
@@ -312,16 +313,11 @@ class Simulation:
         pose[6] = min(max(pose[6], 0.0), g.finger_opening_max_m)
         z_p = min(max(pose[2] - g.n * np.cos(pose[3]) - z_m, g.z_p_min), g.z_p_max)
         pose[2] = z_p + g.n * np.cos(pose[3]) + z_m
-        if not self._workspace_flags(pose, single_track):
-            return pose, True
-        good, bad = 0.0, 1.0
-        for _ in range(_BISECTIONS):
-            middle = 0.5 * (good + bad)
-            if self._workspace_flags(previous + middle * (pose - previous), single_track):
-                bad = middle
-            else:
-                good = middle
-        return previous + good * (pose - previous), good > 0.0 or not self._workspace_flags(previous, single_track)
+        size = MOVER.mover_size_m + 2 * self.workspace_margin_m
+        good, reachable = reachable_fraction(
+            previous, pose, single_track, self.scene.layout, z_m, mover_size_m=size, bisections=_BISECTIONS
+        )
+        return previous + good * (pose - previous), reachable
 
     def command_gripper(
         self, pose: np.ndarray, single_track: bool | None = None, magbot: int = 0, project: bool = False

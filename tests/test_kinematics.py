@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 
 from magbot_rl import GEOMETRY, Limit, TileLayout, check_workspace, forward_kinematics, inverse_kinematics
-from magbot_rl.kinematics import describe_limits, lowest_safe_gripper_height, mover_distances, sample_reachable_poses
+from magbot_rl.kinematics import (
+    describe_limits,
+    lowest_safe_gripper_height,
+    mover_distances,
+    reachable_fraction,
+    sample_reachable_poses,
+)
 
 G = GEOMETRY
 
@@ -131,3 +137,16 @@ def test_lowest_safe_height_keeps_the_finger_tips_above_the_tiles():
     z = lowest_safe_gripper_height(z_p)
     cos_alpha = (z - z_p - 0.001) / G.n
     np.testing.assert_allclose(z + G.finger_tip_length_m * cos_alpha, G.tile_clearance_m, atol=1e-12)
+
+
+def test_reachable_fraction_finds_the_workspace_edge_along_a_segment():
+    layout = TileLayout.grid(4, 3)
+    start = np.array([0.48, 0.36, 0.38, 0.0, 0.0, 0.0, 0.01])
+    end = start.copy()
+    end[0] = -0.5  # far off the tiles
+    t, reachable = reachable_fraction(start, end, False, layout, bisections=12)
+    assert reachable and 0.0 < t < 1.0
+    assert check_workspace(start + t * (end - start), False, layout) == Limit.NONE
+    assert check_workspace(start + (t + 2.0**-12) * (end - start), False, layout) == Limit.OFF_TILES
+    assert reachable_fraction(start, start, False, layout) == (1.0, True)
+    assert reachable_fraction(end, end, False, layout) == (0.0, False)
