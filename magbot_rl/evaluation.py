@@ -323,8 +323,8 @@ def evaluate_from_args(args) -> dict:
         frames: list | None = [] if args.video else None
         records = run_episodes(env, act, args.episodes, args.seed, frames, args.video_episodes)
         metrics = summarize(records)
-        mode = "deterministic" if args.deterministic else "stochastic"
-        title = f"{env_id} {env_kwargs or ''} | {source} | {args.episodes} episodes from seed {args.seed}, {mode}"
+        mode = "" if args.policy == "scripted" else ", deterministic" if args.deterministic else ", stochastic"
+        title = f"{env_id} {env_kwargs or ''} | {source} | {args.episodes} episodes from seed {args.seed}{mode}"
         print(format_table(metrics, title))
         if args.json:
             report = {"env_id": env_id, "env_kwargs": env_kwargs, "policy": source, "seed": args.seed,

@@ -31,6 +31,10 @@ def run_folder(output: str) -> Path:
     return Path(line.removeprefix("run folder: "))
 
 
+def saved_algorithm(run_dir: Path) -> str:
+    return yaml.safe_load((run_dir / "config.yaml").read_text())["algorithm"]["name"]
+
+
 def checkpoint_steps(run_dir: Path) -> list[int]:
     return sorted(int(p.name.split("_")[1]) for p in (run_dir / "checkpoints").glob("model_*_steps.zip"))
 
@@ -54,7 +58,15 @@ def test_train_checkpoint_resume_eval(tmp_path, config, extra):
     assert run_dir.parent.name == Path(config).stem and run_dir.name.endswith("-seed0")
     for name in ("config.yaml", "command.txt", "final_model.zip", "best_model.zip", "eval/evaluations.npz"):
         assert (run_dir / name).is_file(), name
-    assert list((run_dir / "tb").rglob("events.out.tfevents.*"))
+    events = list((run_dir / "tb").rglob("events.out.tfevents.*"))
+    assert events
+    if saved_algorithm(run_dir) == "PPO":  # it logs after every rollout: the first episodes' task scalars are in
+        from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+        accumulator = EventAccumulator(str(events[0].parent))
+        accumulator.Reload()
+        tags = set(accumulator.Tags()["scalars"])
+        assert {"task/success_rate", "task/reward_distance", "task/collisions_mover_mover"} <= tags
     assert list((run_dir / "monitor").glob("*.monitor.csv"))
     assert checkpoint_steps(run_dir) == [128, 256]
     saved = yaml.safe_load((run_dir / "config.yaml").read_text())
