@@ -93,7 +93,7 @@ class EvalSection:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    name: str = "reach_sac"  # names the run folder runs/<name>/; default: the config file's stem
+    name: str = "default"  # names the run folder runs/<name>/; default: the config file's stem
     env: EnvSection = field(default_factory=EnvSection)
     algorithm: AlgorithmSection = field(default_factory=AlgorithmSection)
     total_timesteps: int = 30_000  # env steps to train for (in all, across resumes)
@@ -160,7 +160,7 @@ def config_from_dict(data: Any, name: str | None = None) -> TrainConfig:
 def load_config(path: str | Path | None, overrides: list[str] = ()) -> TrainConfig:
     """Read a YAML config (None: the defaults), apply ``key=value`` overrides, validate."""
     data: dict = {}
-    name = "reach_sac"
+    name = "default"
     if path is not None:
         path = Path(path)
         if not path.is_file():

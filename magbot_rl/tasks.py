@@ -336,7 +336,9 @@ class TransportConfig:
 
     traffic_speed_m_s: tuple[float, float] = (0.2, 0.35)  # range of the traffic movers' speeds
     tolerance_m: float = 0.02  # success radius of the cube centre
-    w_distance: float = 1.0  # weight of rewards.distance (cube to goal, scale 0.5 m)
+    # Weight of rewards.progress: the step's decrease of the cube-to-goal distance, scale 0.02 m. A progress term
+    # (not a per-step distance penalty) so that ending the episode early by a collision never pays.
+    w_progress: float = 1.0
     w_success: float = 2.0  # weight of the success indicator
     w_collision: float = 1.0  # weight of rewards.collision, per kind
     w_workspace: float = 0.2  # weight of rewards.workspace
@@ -388,6 +390,7 @@ class TransportTask(Task):
         sim.grip_cube()
         self.goal = np.array([rng.uniform(0.80, 1.12), TRANSPORT_GOAL_Y_M, CARRY_Z_M])
         self.start_time = sim.time_s
+        self.last_distance_m = self._distance(sim)
 
     def traffic_schedule(self, time_s: float) -> np.ndarray:
         """Where the traffic movers are planned to be at simulated time ``time_s``: ``(lanes, 2)``."""
@@ -416,14 +419,21 @@ class TransportTask(Task):
     def goal_terms(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
         c = self.config
         success = self.success(achieved, desired, np.ones(achieved.shape[:-1], dtype=bool)).astype(float)
-        return {"distance": c.w_distance * rewards.distance(achieved, desired, 0.5), "success": c.w_success * success}
+        return {"success": c.w_success * success}
 
     def success(self, achieved: np.ndarray, desired: np.ndarray, released: np.ndarray) -> np.ndarray:
         return rewards.reached(achieved, desired, self.config.tolerance_m) > 0
 
+    def _distance(self, sim: Simulation) -> float:
+        return float(np.linalg.norm(self.goal - sim.cube_pose()[0]))
+
     def step_terms(self, sim: Simulation, collisions: Collisions, projection: float) -> dict[str, float]:
+        c = self.config
         terms = super().step_terms(sim, collisions, projection)
-        terms["time"] = self.config.w_time * rewards.time_step()
+        distance = self._distance(sim)
+        terms["progress"] = float(c.w_progress * rewards.progress(-self.last_distance_m, -distance, 0.02))
+        terms["time"] = c.w_time * rewards.time_step()
+        self.last_distance_m = distance
         return terms
 
 

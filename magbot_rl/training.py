@@ -41,7 +41,7 @@ from magbot_rl.config import (
 )
 
 CHECKPOINT_PATTERN = re.compile(r"model_(\d+)_steps\.zip$")
-DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "reach_sac.yaml"  # python train.py
+DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "reach_ppo.yaml"  # python train.py
 
 
 def make_env(env_id: str, kwargs: dict):
@@ -312,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
     import argparse
 
     parser = argparse.ArgumentParser(description="Train a policy on a MagBot environment from a YAML config.")
-    parser.add_argument("config", nargs="?", help="YAML config (default: configs/reach_sac.yaml)")
+    parser.add_argument("config", nargs="?", help="YAML config (default: configs/reach_ppo.yaml)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a config key, e.g. --set total_timesteps=1000 --set env.n_envs=2")  # fmt: skip
     parser.add_argument("--seed", type=int, help="shorthand for --set seed=N")
