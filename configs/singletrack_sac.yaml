@@ -1,5 +1,7 @@
 # SingleTrack (through the one-tile corridor past an oncoming mover) with SAC.
-# Budget and result on the 2-core CPU machine: see README "Training results".
+# Budget: 40,000 env steps, 1371 s on the 2-core CPU machine (with another training beside it).
+# Result: not learned in this budget: 0 % in every evaluation and 0 % over 50 deterministic episodes of eval.py,
+# which end in the oncoming mover (0.92 mover-mover collisions per episode); the scripted expert: 100 %.
 env:
   id: MagBot/SingleTrack-v0
   kwargs: {action_mode: gripper, corridor_tiles: 1}
