@@ -14,8 +14,13 @@ import mujoco
 import numpy as np
 
 from magbot_rl.constants import GEOMETRY
-from magbot_rl.control import ChannelKind, map_points
-from magbot_rl.kinematics import POSE_FIELDS, forward_kinematics, mover_distances, to_platform_coordinates
+from magbot_rl.kinematics import (
+    POSE_FIELDS,
+    forward_kinematics,
+    mover_distances,
+    movers_from_platform_coordinates,
+    to_platform_coordinates,
+)
 from magbot_rl.simulation import Simulation
 from magbot_rl.tasks import TRACKING_MARGIN_M, Task
 
@@ -145,9 +150,8 @@ class MagBotEnv(gym.Env):
         # pose they stand for), so the movers never pull the mechanism apart on the way.
         pose, mode = _feasible_pose(proposed, sim)
         target = sim.command_gripper(pose, mode, project=True)
-        feasible = map_points(
-            ChannelKind.MAGBOT, to_platform_coordinates(target[None], sim.scene.z_m), sim.single_track()
-        )[0]
+        z_m = sim.scene.z_m
+        feasible = movers_from_platform_coordinates(to_platform_coordinates(target, z_m), z_m, sim.single_track())
         planar, yaw = np.linalg.norm((proposed - feasible)[:, :2]), np.linalg.norm(proposed[:, 2] - feasible[:, 2])
         return float(planar + 0.01 * yaw)
 

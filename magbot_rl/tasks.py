@@ -133,8 +133,10 @@ class Task:
     def step_terms(self, sim: Simulation, collisions: Collisions, projection: float) -> dict[str, float]:
         """Weighted goal-independent terms of one step."""
         counts = collisions.counts()
-        penalties = self.config.w_collision * rewards.collision(np.array([counts[kind] for kind in COLLISION_KINDS]))
-        terms = {f"collision_{kind}": float(p) for kind, p in zip(COLLISION_KINDS, penalties)}
+        penalties = (
+            self.config.w_collision * rewards.collision(np.array([counts[k] for k in COLLISION_KINDS]))
+        ).tolist()
+        terms = {f"collision_{kind}": p for kind, p in zip(COLLISION_KINDS, penalties)}
         terms["workspace"] = float(self.config.w_workspace * rewards.workspace(projection, 0.01))
         return terms
 
@@ -504,7 +506,9 @@ class SingleTrackTask(Task):
 
     @staticmethod
     def platform_x(sim: Simulation) -> float:
-        return float(sim.mover_poses()[:2, 0].mean())
+        """x (m) of the platform: the midpoint of movers 1 and 2."""
+        (x1, x2) = sim.mover_poses()[:2, 0].tolist()
+        return (x1 + x2) / 2
 
     def oncoming_schedule(self, time_s: float) -> np.ndarray:
         """Planned (x, y) of the oncoming mover at simulated time ``time_s``: along its route at constant speed."""
