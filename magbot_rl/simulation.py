@@ -299,8 +299,13 @@ class Simulation:
             ctrl[act[:, 2]] = self.scene.z_m  # flight altitude and level movers never change
             ctrl[act[:, 3]] = ctrl[act[:, 4]] = 0.0
 
+    @property
+    def _commanded_mover_size_m(self) -> float:
+        """Edge of the square a commanded mover must keep on the tiles: its own plus the margin on each side."""
+        return MOVER.mover_size_m + 2 * self.workspace_margin_m
+
     def _workspace_flags(self, pose: np.ndarray, single_track: bool) -> int:
-        size = MOVER.mover_size_m + 2 * self.workspace_margin_m
+        size = self._commanded_mover_size_m
         return int(check_workspace(pose, single_track, self.scene.layout, self.scene.z_m, mover_size_m=size))
 
     def _project(self, previous: np.ndarray, candidate: np.ndarray, single_track: bool) -> tuple[np.ndarray, bool]:
@@ -313,10 +318,10 @@ class Simulation:
         pose[6] = min(max(pose[6], 0.0), g.finger_opening_max_m)
         z_p = min(max(pose[2] - g.n * np.cos(pose[3]) - z_m, g.z_p_min), g.z_p_max)
         pose[2] = z_p + g.n * np.cos(pose[3]) + z_m
-        size = MOVER.mover_size_m + 2 * self.workspace_margin_m
         good, reachable = reachable_fraction(
-            previous, pose, single_track, self.scene.layout, z_m, mover_size_m=size, bisections=_BISECTIONS
-        )
+            previous, pose, single_track, self.scene.layout, z_m, mover_size_m=self._commanded_mover_size_m,
+            bisections=_BISECTIONS,
+        )  # fmt: skip
         return previous + good * (pose - previous), reachable
 
     def command_gripper(
