@@ -290,7 +290,8 @@ def train(config: TrainConfig, root: str | Path = "runs", resume: str | Path | N
         _close(venv, eval_env)
         return run_dir
     model.save(run_dir / "final_model.zip")
-    save_checkpoint(model, run_dir)
+    if not checkpoints(run_dir) or checkpoints(run_dir)[-1][0] != model.num_timesteps:  # not saved at this step yet
+        save_checkpoint(model, run_dir)
     if model.get_vec_normalize_env() is not None:
         model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))
     elapsed = time.perf_counter() - started
