@@ -151,12 +151,13 @@ def _normalisation_file(checkpoint: Path) -> Path:
     return checkpoint.with_name("best_vecnormalize.pkl" if checkpoint.name == "best_model.zip" else "vecnormalize.pkl")
 
 
-def load_policy(path: Path, env: gym.Env, deterministic: bool, algorithm: str | None = None, normalised: bool = False):
-    """``act(observation) -> action`` of a checkpoint, with its normalisation (``normalised``: the run used it);
-    raises :class:`EvalError` if the file is missing, unreadable or was trained on other spaces than ``env``'s."""
+def load_policy(checkpoint: Path, env: gym.Env, deterministic: bool, algorithm: str | None = None,
+                normalised: bool = False):  # fmt: skip
+    """``act(observation) -> action`` of a checkpoint file (see :func:`find_checkpoint`), with its normalisation
+    (``normalised``: the run used it); raises :class:`EvalError` if the file is unreadable or was trained on other
+    spaces than ``env``'s."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    checkpoint, _ = find_checkpoint(path)
     if not zipfile.is_zipfile(checkpoint):
         raise EvalError(f"checkpoint {str(checkpoint)!r} is not a Stable-Baselines3 model (not a zip file)")
     names = [algorithm] if algorithm else list(ALGORITHMS)
@@ -192,12 +193,6 @@ def load_policy(path: Path, env: gym.Env, deterministic: bool, algorithm: str | 
         return model.predict(observation, deterministic=deterministic)[0]
 
     return act
-
-
-def run_config(path: Path) -> dict | None:
-    """The resolved config of the run a checkpoint belongs to (None for a loose file)."""
-    _, run_dir = find_checkpoint(path)
-    return None if run_dir is None else yaml.safe_load((run_dir / "config.yaml").read_text())
 
 
 # ---------------------------------------------------------------------- plots
@@ -292,7 +287,7 @@ def evaluate_from_args(args) -> dict:
     env_kwargs = yaml.safe_load(args.env_kwargs) if args.env_kwargs else {}
     if not isinstance(env_kwargs, dict):
         raise EvalError(f"--env-kwargs must be a YAML mapping such as '{{flip: true}}', got {args.env_kwargs!r}")
-    algorithm, normalised = None, False
+    algorithm, normalised, checkpoint, run_dir = None, False, None, None
     if args.policy == "scripted":
         if args.env is None:
             raise EvalError("--policy scripted needs --env, one of " + str([t.name for t in envs.TASKS]))
@@ -300,9 +295,9 @@ def evaluate_from_args(args) -> dict:
     else:
         if args.checkpoint is None:
             raise EvalError("give a run folder or checkpoint to evaluate, or --policy scripted --env ID")
-        saved = run_config(Path(args.checkpoint))
-        if saved is not None:
-            config = config_from_dict(saved)
+        checkpoint, run_dir = find_checkpoint(Path(args.checkpoint))
+        if run_dir is not None:
+            config = config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
             env_id, algorithm = args.env or config.env.id, config.algorithm.name
             normalised = config.env.normalize_observation
             env_kwargs = {**config.env.kwargs, **env_kwargs}
@@ -310,7 +305,7 @@ def evaluate_from_args(args) -> dict:
             raise EvalError(f"{args.checkpoint!r} is not inside a run folder (no config.yaml): pass --env ID")
         else:
             env_id = args.env
-    if args.plot and (args.policy == "scripted" or find_checkpoint(Path(args.checkpoint))[1] is None):
+    if args.plot and run_dir is None:
         raise EvalError("--plot draws a training run's curves: give a run folder or a checkpoint inside one")
     config_from_dict({"env": {"id": env_id, "kwargs": env_kwargs}})  # the same checks as train.py's
     env = gym.make(env_id, render_mode="rgb_array" if args.video else None, **env_kwargs)
@@ -318,7 +313,7 @@ def evaluate_from_args(args) -> dict:
         if args.policy == "scripted":
             act, source = expert_for(env), "scripted expert"
         else:
-            act = load_policy(Path(args.checkpoint), env, args.deterministic, algorithm, normalised)
+            act = load_policy(checkpoint, env, args.deterministic, algorithm, normalised)
             source = str(args.checkpoint)
         frames: list | None = [] if args.video else None
         records = run_episodes(env, act, args.episodes, args.seed, frames, args.video_episodes)
@@ -334,7 +329,7 @@ def evaluate_from_args(args) -> dict:
             write_video(frames, Path(args.video), env.metadata["render_fps"])
             print(f"video: {args.video} ({len(frames)} frames)")
         if args.plot:
-            plot_run(find_checkpoint(Path(args.checkpoint))[1], Path(args.plot))
+            plot_run(run_dir, Path(args.plot))
             print(f"plot: {args.plot}")
     finally:
         env.close()
