@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 import envs
-from magbot_rl.scripted import expert_for
+from magbot_rl.experts import expert_for
 
 SPEC = mujoco.mjtState.mjSTATE_INTEGRATION  # full physics state plus the solver warm start
 

@@ -12,7 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 import envs  # noqa: F401  (registers the environments)
-from magbot_rl.scripted import expert_for
+from magbot_rl.experts import expert_for
 
 VARIANTS = (
     ("MagBot/Reach-v0", {}),

@@ -15,8 +15,8 @@ import time
 import mujoco
 import numpy as np
 
-from magbot_rl.kinematics import sample_reachable_poses
-from magbot_rl.simulation import Simulation
+from magbot_rl.model.kinematics import sample_reachable_poses
+from magbot_rl.sim.simulation import Simulation
 
 
 def control_loop(sim: Simulation, targets: np.ndarray, periods_per_target: int) -> tuple[float, np.ndarray]:

@@ -5,9 +5,7 @@
 
 import gymnasium as gym
 
-from magbot_rl.tasks import PickPlaceTask, ReachTask, SingleTrackTask, TransportTask
-
-TASKS = (ReachTask, PickPlaceTask, TransportTask, SingleTrackTask)
+from magbot_rl.tasks import TASKS
 
 for _task in TASKS:
     if _task.name not in gym.registry:

@@ -13,15 +13,15 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from magbot_rl.constants import GEOMETRY
-from magbot_rl.kinematics import (
+from magbot_rl.model.constants import GEOMETRY
+from magbot_rl.model.kinematics import (
     POSE_FIELDS,
     forward_kinematics,
     mover_distances,
     movers_from_platform_coordinates,
     to_platform_coordinates,
 )
-from magbot_rl.simulation import Simulation
+from magbot_rl.sim.simulation import Simulation
 from magbot_rl.tasks import TRACKING_MARGIN_M, Task
 
 GRIPPER_STEP = dict(zip(POSE_FIELDS, (0.02, 0.02, 0.02, 0.1, 0.1, 0.1, 0.002)))  # full action per 40 ms step

@@ -1,8 +1,8 @@
 """magbot-rl: simulation, kinematics and control of the Gripper MagBot on Beckhoff XPlanar movers."""
 
-from magbot_rl.constants import GEOMETRY, MOVER, MagBotGeometry, MoverSpec
-from magbot_rl.control import MotionLimits
-from magbot_rl.kinematics import (
+from magbot_rl.control.planner import MotionLimits
+from magbot_rl.model.constants import GEOMETRY, MOVER, MagBotGeometry, MoverSpec
+from magbot_rl.model.kinematics import (
     Limit,
     check_workspace,
     describe_limits,
@@ -11,9 +11,9 @@ from magbot_rl.kinematics import (
     lowest_safe_gripper_height,
     sample_reachable_poses,
 )
-from magbot_rl.layout import TileLayout
-from magbot_rl.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig, build_model
-from magbot_rl.simulation import Collisions, Simulation
+from magbot_rl.model.layout import TileLayout
+from magbot_rl.model.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig, build_model
+from magbot_rl.sim.simulation import Collisions, Simulation
 
 __all__ = [
     "GEOMETRY",

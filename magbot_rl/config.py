@@ -254,7 +254,7 @@ def _choice(path: str, value: Any, allowed: tuple) -> None:
 
 def _check_env_kwargs(kwargs: dict, task: type) -> None:
     from envs.magbot_env import ACTION_MODES
-    from magbot_rl.kinematics import POSE_FIELDS
+    from magbot_rl.model.kinematics import POSE_FIELDS
 
     env_options = {"action_mode": (str,), "axes": (list,), "render_mode": (str, type(None)), "width": (int,),
                    "height": (int,)}  # fmt: skip

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from magbot_rl.simulation import Simulation
+from magbot_rl.sim.simulation import Simulation
 
 # (label, gripper pose x, y, z, alpha, beta, gamma, f in m/rad, single-track mode)
 WAYPOINTS = (

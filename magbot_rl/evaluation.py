@@ -280,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def evaluate_from_args(args) -> dict:
-    from magbot_rl.scripted import expert_for
+    from magbot_rl.experts import expert_for
 
     if args.episodes < 1:
         raise EvalError(f"--episodes must be at least 1, got {args.episodes}")

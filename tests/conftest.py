@@ -7,8 +7,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering (Mesa 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from magbot_rl.layout import TileLayout
-from magbot_rl.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig
+from magbot_rl.model.layout import TileLayout
+from magbot_rl.model.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig
 
 # Accuracy the simulation must reach 2 s after a command: 1 mm, 0.5 deg, 0.5 mm of finger opening.
 POSITION_TOL_M = 1e-3

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from magbot_rl import GEOMETRY, inverse_kinematics, sample_reachable_poses
-from magbot_rl.control import ChannelKind, Channels, MotionLimits, map_points, plan_period
-from magbot_rl.kinematics import ik_constants, to_platform_coordinates
+from magbot_rl.control.planner import ChannelKind, Channels, MotionLimits, map_points, plan_period
+from magbot_rl.model.kinematics import ik_constants, to_platform_coordinates
 
 
 @pytest.mark.parametrize("single_track", [False, True])

@@ -8,7 +8,7 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import envs
-from magbot_rl.scripted import expert_for
+from magbot_rl.experts import expert_for
 
 ENV_IDS = [task.name for task in envs.TASKS]
 VARIANTS = [(env_id, mode) for env_id in ENV_IDS for mode in ("gripper", "movers")]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from magbot_rl import GEOMETRY, Limit, TileLayout, check_workspace, forward_kinematics, inverse_kinematics
-from magbot_rl.kinematics import (
+from magbot_rl.model.kinematics import (
     describe_limits,
     lowest_safe_gripper_height,
     mover_distances,

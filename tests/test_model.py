@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from magbot_rl import GEOMETRY, forward_kinematics, inverse_kinematics, sample_reachable_poses
-from magbot_rl.scene import MagBotConfig, SceneConfig, build_model
-from magbot_rl.simulation import Simulation
+from magbot_rl.model.scene import MagBotConfig, SceneConfig, build_model
+from magbot_rl.sim.simulation import Simulation
 
 G = GEOMETRY
 

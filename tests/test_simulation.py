@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from magbot_rl import GEOMETRY, TileLayout, sample_reachable_poses
-from magbot_rl.control import MotionLimits
-from magbot_rl.layout import squares_overlap
-from magbot_rl.scene import MagBotConfig, PedestalConfig, SceneConfig
-from magbot_rl.simulation import Simulation
+from magbot_rl.control.planner import MotionLimits
+from magbot_rl.model.layout import squares_overlap
+from magbot_rl.model.scene import MagBotConfig, PedestalConfig, SceneConfig
+from magbot_rl.sim.simulation import Simulation
 from tests.conftest import CUBE_XYZ, assert_pose_close, grasp_scene
 
 SETTLE_PERIODS = 50  # 2 s at the default 40 ms period

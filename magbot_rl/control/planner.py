@@ -8,7 +8,7 @@ come from finite-difference Jacobians of the channel's map to the movers, and th
 move movers on arcs) caps the speed by the centripetal acceleration it causes.
 
 The planner is compiled with numba: it evaluates the map some 60 times per period per channel, and NumPy's
-per-call overhead would cost more than the physics it drives. Its IK is :func:`magbot_rl.kinematics.ik_point`.
+per-call overhead would cost more than the physics it drives. Its IK is :func:`magbot_rl.model.kinematics.ik_point`.
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from magbot_rl.constants import GEOMETRY, MagBotGeometry
-from magbot_rl.kinematics import ik_constants, ik_point
+from magbot_rl.model.constants import GEOMETRY, MagBotGeometry
+from magbot_rl.model.kinematics import ik_constants, ik_point
 
 _PROBE = 1e-6  # finite-difference step of the Jacobians, in channel coordinates
 _BEND_PROBE = 1e-4  # step of the second difference along the direction of motion

@@ -8,18 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from magbot_rl.constants import GEOMETRY
-from magbot_rl.kinematics import inverse_kinematics
-from magbot_rl.tasks import (
-    CORRIDOR_Y_M,
-    GRIP_ABOVE_CENTRE_M,
-    TRANSPORT_GOAL_Y_M,
-    TRANSPORT_START_Y_M,
-    PickPlaceTask,
-    ReachTask,
-    SingleTrackTask,
-    TransportTask,
-)
+from magbot_rl.model.constants import GEOMETRY
+from magbot_rl.model.kinematics import inverse_kinematics
+from magbot_rl.tasks.pick_place import GRIP_ABOVE_CENTRE_M, PickPlaceTask
+from magbot_rl.tasks.reach import ReachTask
+from magbot_rl.tasks.single_track import CORRIDOR_Y_M, SingleTrackTask
+from magbot_rl.tasks.transport import TRANSPORT_GOAL_Y_M, TRANSPORT_START_Y_M, TransportTask
 
 CLOSED_ON_CUBE_M = 0.010  # commanded opening when gripping: the pads stop on the 16 mm cube and squeeze it
 LIFT_M = 0.03  # off the start pedestal

@@ -13,8 +13,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from magbot_rl.constants import GEOMETRY, MOVER, MagBotGeometry
-from magbot_rl.kinematics import (
+from magbot_rl.model.constants import GEOMETRY, MOVER, MagBotGeometry
+from magbot_rl.model.kinematics import (
     POSE_FIELDS,
     check_workspace,
     describe_limits,
@@ -23,9 +23,9 @@ from magbot_rl.kinematics import (
     platform_height,
     require_finite,
 )
-from magbot_rl.layout import TileLayout, squares_overlap
+from magbot_rl.model.layout import TileLayout, squares_overlap
 
-ASSETS = Path(__file__).parent / "assets"
+ASSETS = Path(__file__).parent.parent / "assets"
 PHYSICS_TIMESTEP_S = 0.001  # the XPlanar control cycle
 MOVER_JOINTS = ("x", "y", "z", "alpha", "beta", "gamma")
 

@@ -17,8 +17,8 @@ import math
 import numba
 import numpy as np
 
-from magbot_rl.constants import GEOMETRY, MOVER, MagBotGeometry
-from magbot_rl.layout import TileLayout, footprint_clear, square_pair_overlaps
+from magbot_rl.model.constants import GEOMETRY, MOVER, MagBotGeometry
+from magbot_rl.model.layout import TileLayout, footprint_clear, square_pair_overlaps
 
 POSE_FIELDS = ("x", "y", "z", "alpha", "beta", "gamma", "finger_opening")
 MOVER_FIELDS = ("x", "y", "gamma")

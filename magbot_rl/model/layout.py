@@ -9,7 +9,7 @@ from functools import cached_property
 import numba
 import numpy as np
 
-from magbot_rl.constants import MOVER
+from magbot_rl.model.constants import MOVER
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,9 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from magbot_rl.constants import CUBE_HALF_M, GEOMETRY, MOVER
-from magbot_rl.control import ChannelKind, Channels, MotionLimits, plan_period
-from magbot_rl.kinematics import (
+from magbot_rl.control.planner import ChannelKind, Channels, MotionLimits, plan_period
+from magbot_rl.model.constants import CUBE_HALF_M, GEOMETRY, MOVER
+from magbot_rl.model.kinematics import (
     MOVER_FIELDS,
     POSE_FIELDS,
     check_workspace,
@@ -29,7 +29,7 @@ from magbot_rl.kinematics import (
     sample_reachable_poses,
     to_platform_coordinates,
 )
-from magbot_rl.scene import (
+from magbot_rl.model.scene import (
     MOVER_JOINTS,
     SceneConfig,
     build_model,

@@ -1,0 +1,1 @@
+"""The model layer: constants with their sources, tile layouts, kinematics and the MuJoCo scene builder."""

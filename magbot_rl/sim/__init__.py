@@ -1,0 +1,2 @@
+"""The simulation layer: the compiled scene stepped one control period per ``mujoco.rollout``, and its contacts
+classified by kind and by agent."""

@@ -1,0 +1,133 @@
+"""MagBot/PickPlace-v0: take the cube from one pedestal to another of a different height and x offset."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from magbot_rl import rewards
+from magbot_rl.model.constants import CUBE_HALF_M, GEOMETRY
+from magbot_rl.model.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig
+from magbot_rl.sim.simulation import Collisions, Simulation
+from magbot_rl.tasks.base import Task, rotation_6d, up_vector
+
+
+@dataclass(frozen=True)
+class PickPlaceConfig:
+    """MagBot/PickPlace-v0: move the cube from one pedestal to another of a different height and x offset."""
+
+    flip: bool = False  # the paper's simulation task: the cube must end with its white side up
+    sparse: bool = False  # reward -1 until success, 0 then (plus the collision and workspace terms)
+    start_height_m: float = 0.160  # top of the start pedestal
+    goal_height_m: float = 0.185  # top of the goal pedestal
+    goal_offset_x_m: tuple[float, float] = (0.15, 0.22)  # range of the goal pedestal's x offset (either side)
+    tolerance_m: float = 0.015  # success radius of the cube centre
+    angle_tolerance_rad: float = 0.35  # success tolerance of the cube's up axis (flip)
+    w_distance: float = 1.0  # weight of rewards.distance (cube to goal, scale 0.1 m)
+    w_reach: float = 0.5  # weight of rewards.distance (gripper to cube, scale 0.05 m), dense only
+    w_orientation: float = 0.5  # weight of rewards.alignment (cube up axis), flip only
+    w_success: float = 2.0  # weight of the success indicator
+    w_collision: float = 1.0  # weight of rewards.collision, per kind
+    w_workspace: float = 0.2  # weight of rewards.workspace
+    terminate_on_collision: bool = False  # the pads brush pedestals when placing; penalised, not fatal
+
+
+# ---------------------------------------------------------------------- pick and place
+PEDESTAL_Y_M = 0.60  # both pedestals stand on this line; the MagBot grips sideways, facing +y
+GRIP_ABOVE_CENTRE_M = 0.001  # the gripper point sits this far above the cube centre, so the pads clear the pedestal
+HORIZONTAL = -np.pi / 2  # alpha of a gripper pointing along +y
+
+
+class PickPlaceTask(Task):
+    name = "MagBot/PickPlace-v0"
+    config_type = PickPlaceConfig
+    goal_conditioned = True
+    max_episode_steps = 250
+
+    def __init__(self, **options) -> None:
+        super().__init__(**options)
+        self.default_axes = (
+            ("x", "y", "z", "beta", "finger_opening") if self.config.flip else ("x", "y", "z", "finger_opening")
+        )
+
+    @property
+    def goal_size(self) -> int:  # cube centre, and its desired up axis when flipping
+        return 6 if self.config.flip else 3
+
+    def scene(self) -> SceneConfig:
+        c = self.config
+        start = (0.38, PEDESTAL_Y_M - 0.06, c.start_height_m + CUBE_HALF_M + GRIP_ABOVE_CENTRE_M, HORIZONTAL, 0.0, 0.0,
+                 GEOMETRY.finger_opening_max_m)  # fmt: skip
+        return SceneConfig(
+            magbots=(MagBotConfig(start),),
+            cubes=(CubeConfig((0.38, PEDESTAL_Y_M, c.start_height_m + CUBE_HALF_M)),),
+            pedestals=(
+                PedestalConfig((0.38, PEDESTAL_Y_M), (0.012, 0.012), c.start_height_m),
+                PedestalConfig((0.56, PEDESTAL_Y_M), (0.012, 0.012), c.goal_height_m),
+            ),
+        )
+
+    def start(self, sim: Simulation, rng: np.random.Generator) -> None:
+        c = self.config
+        side = rng.choice([-1.0, 1.0])
+        start_x = rng.uniform(0.35, 0.41) if side > 0 else rng.uniform(0.55, 0.61)
+        goal_x = start_x + side * rng.uniform(*c.goal_offset_x_m)
+        gripper = np.array(
+            [start_x + rng.uniform(-0.005, 0.005), PEDESTAL_Y_M - rng.uniform(0.05, 0.08),
+             c.start_height_m + CUBE_HALF_M + GRIP_ABOVE_CENTRE_M + rng.uniform(0.0, 0.02), HORIZONTAL, 0.0, 0.0,
+             GEOMETRY.finger_opening_max_m]
+        )  # fmt: skip
+        sim.reset(magbot_poses=gripper[None])
+        sim.move_pedestal((start_x, PEDESTAL_Y_M), 0)
+        sim.move_pedestal((goal_x, PEDESTAL_Y_M), 1)
+        sim.place_cube((start_x, PEDESTAL_Y_M, c.start_height_m + CUBE_HALF_M))
+        self.start_x, self.start_height = start_x, c.start_height_m + CUBE_HALF_M
+        goal = [goal_x, PEDESTAL_Y_M, c.goal_height_m + CUBE_HALF_M]
+        self.goal = np.array(goal + ([0.0, 0.0, -1.0] if c.flip else []))
+
+    def achieved_goal(self, sim: Simulation) -> np.ndarray:
+        position, quat = sim.cube_pose()
+        return np.concatenate([position, up_vector(quat)]) if self.config.flip else position
+
+    def observation(self, sim: Simulation) -> np.ndarray:
+        position, quat = sim.cube_pose()
+        return np.concatenate([position, rotation_6d(quat), position - sim.gripper_pose()[:3], sim.pad_contacts()])
+
+    def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return (np.concatenate([[-0.5, -0.5, -0.1], -np.ones(6), -np.ones(3), [0, 0]]),
+                np.concatenate([[1.5, 1.5, 0.6], np.ones(6), np.ones(3), [1, 1]]))  # fmt: skip
+
+    def goal_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        low, high = np.array([-0.5, -0.5, -0.1]), np.array([1.5, 1.5, 0.6])
+        if self.config.flip:
+            low, high = np.concatenate([low, -np.ones(3)]), np.concatenate([high, np.ones(3)])
+        return low, high
+
+    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
+        c = self.config
+        placed = self.success(achieved, desired, np.ones(achieved.shape[:-1], dtype=bool)).astype(float)
+        if c.sparse:
+            return {"success": placed - 1.0}
+        terms = {"distance": c.w_distance * rewards.distance(achieved[..., :3], desired[..., :3], 0.1),
+                 "success": c.w_success * placed}  # fmt: skip
+        if c.flip:
+            terms["orientation"] = c.w_orientation * rewards.alignment(achieved[..., 3:], desired[..., 3:])
+        return terms
+
+    def success(self, achieved: np.ndarray, desired: np.ndarray, released: np.ndarray) -> np.ndarray:
+        c = self.config
+        ok = rewards.reached(achieved[..., :3], desired[..., :3], c.tolerance_m) > 0
+        if c.flip:
+            ok &= (achieved[..., 3:] * desired[..., 3:]).sum(-1) >= np.cos(c.angle_tolerance_rad)
+        return ok & np.asarray(released, dtype=bool)
+
+    def step_terms(self, sim: Simulation, collisions: Collisions, projection: float) -> dict[str, float]:
+        terms = super().step_terms(sim, collisions, projection)
+        if not self.config.sparse:
+            gripper, cube = sim.gripper_pose()[:3], sim.cube_pose()[0]
+            terms["reach"] = float(self.config.w_reach * rewards.distance(gripper, cube, 0.05))
+        return terms
+
+    def released(self, sim: Simulation) -> bool:
+        return not any(sim.pad_contacts())

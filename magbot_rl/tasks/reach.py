@@ -1,0 +1,117 @@
+"""MagBot/Reach-v0: bring the gripper to a sampled pose (position, optionally orientation and opening)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from magbot_rl import rewards
+from magbot_rl.model.constants import GEOMETRY
+from magbot_rl.model.kinematics import check_workspace, sample_reachable_poses
+from magbot_rl.model.scene import SceneConfig
+from magbot_rl.sim.simulation import Simulation
+from magbot_rl.tasks.base import SAFE_MOVER_SIZE_M, Task
+
+
+@dataclass(frozen=True)
+class ReachConfig:
+    """MagBot/Reach-v0: bring the gripper to a sampled target."""
+
+    orientation: bool = False  # also match the target's alpha, beta, gamma (as a 6D rotation)
+    fingers: bool = False  # also match the target's finger opening
+    tolerance_m: float = 0.01  # success radius of the gripper point
+    angle_tolerance_rad: float = 0.1  # success tolerance of the orientation (when matched)
+    finger_tolerance_m: float = 0.001  # success tolerance of the finger opening (when matched)
+    w_distance: float = 1.0  # weight of rewards.distance (gripper to target, scale 0.1 m)
+    w_success: float = 1.0  # weight of the success indicator
+    w_collision: float = 1.0  # weight of rewards.collision, per kind
+    w_workspace: float = 0.2  # weight of rewards.workspace (projected commands)
+    w_time: float = 0.0  # weight of rewards.time_step
+    terminate_on_collision: bool = True  # end the episode at any collision
+
+
+class ReachTask(Task):
+    name = "MagBot/Reach-v0"
+    config_type = ReachConfig
+    max_episode_steps = 100
+
+    @property
+    def goal_size(self) -> int:  # position, then optionally 6D rotation and finger opening
+        return 3 + 6 * self.config.orientation + self.config.fingers
+
+    def scene(self) -> SceneConfig:
+        return SceneConfig()
+
+    def _sample(self, sim: Simulation, rng: np.random.Generator) -> np.ndarray:
+        while True:
+            pose = sample_reachable_poses(
+                rng, 1, sim.scene.layout, alpha_range_rad=(-0.8, 0.0), gamma_range_rad=(-0.4, 0.4),
+                beta_range_rad=(-0.6, 0.6),
+            )[0]  # fmt: skip
+            if int(check_workspace(pose, False, sim.scene.layout, sim.scene.z_m, mover_size_m=SAFE_MOVER_SIZE_M)) == 0:
+                return pose
+
+    def start(self, sim: Simulation, rng: np.random.Generator) -> None:
+        start = self._sample(sim, rng)
+        sim.reset(magbot_poses=start[None])
+        self.target_pose = self._sample(sim, rng)
+        c = self.config
+        while not (c.orientation and c.fingers):  # keep what the agent does not control: always reachable
+            kept = self.target_pose.copy()
+            kept[3:6] = kept[3:6] if c.orientation else start[3:6]
+            kept[6] = kept[6] if c.fingers else start[6]
+            z_p = rng.uniform(GEOMETRY.z_p_min, GEOMETRY.z_p_max)
+            kept[2] = z_p + GEOMETRY.n * np.cos(kept[3]) + sim.scene.z_m
+            kept[:2] = rng.uniform(0.0, 1.0, 2) * sim.scene.layout.size_m
+            if int(check_workspace(kept, False, sim.scene.layout, sim.scene.z_m, mover_size_m=SAFE_MOVER_SIZE_M)) == 0:
+                self.target_pose = kept
+                break
+        self.goal = self._goal_of(self.target_pose)
+
+    def _goal_of(self, pose: np.ndarray) -> np.ndarray:
+        parts = [pose[:3]]
+        if self.config.orientation:
+            parts.append(_pose_rotation_6d(pose))
+        if self.config.fingers:
+            parts.append(pose[6:7])
+        return np.concatenate(parts)
+
+    def achieved_goal(self, sim: Simulation) -> np.ndarray:
+        return self._goal_of(sim.gripper_pose())
+
+    def observation(self, sim: Simulation) -> np.ndarray:
+        return np.concatenate([self.goal, self.goal - self.achieved_goal(sim)])
+
+    def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        rest = self.goal_size - 3  # rotation and opening parts of the goal
+        low = np.concatenate([[-0.5, -0.5, -0.1], -np.ones(rest), -2 * np.ones(self.goal_size)])
+        high = np.concatenate([[1.5, 1.5, 0.6], np.ones(rest), 2 * np.ones(self.goal_size)])
+        return low, high
+
+    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
+        c = self.config
+        return {
+            "distance": c.w_distance * rewards.distance(achieved[..., :3], desired[..., :3], 0.1),
+            "success": c.w_success * self.success(achieved, desired, np.ones(achieved.shape[:-1])).astype(float),
+        }
+
+    def success(self, achieved: np.ndarray, desired: np.ndarray, released: np.ndarray) -> np.ndarray:
+        c = self.config
+        ok = rewards.reached(achieved[..., :3], desired[..., :3], c.tolerance_m) > 0
+        if c.orientation:
+            # Columns of rotation matrices: |delta| < 2 sin(angle / 2) per column bounds the angle.
+            ok &= rewards.reached(achieved[..., 3:9], desired[..., 3:9], 2 * np.sin(c.angle_tolerance_rad / 2)) > 0
+        if c.fingers:
+            ok &= np.abs(achieved[..., -1] - desired[..., -1]) <= c.finger_tolerance_m
+        return ok
+
+
+def _pose_rotation_6d(pose: np.ndarray) -> np.ndarray:
+    alpha, beta, gamma = pose[3], pose[4], pose[5]
+    ca, sa, cb, sb, cg, sg = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta), np.cos(gamma), np.sin(gamma)
+    rz_g = np.array([[cg, -sg, 0], [sg, cg, 0], [0, 0, 1]])
+    rx_a = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
+    rz_b = np.array([[cb, -sb, 0], [sb, cb, 0], [0, 0, 1]])
+    rotation = rz_g @ rx_a @ rz_b
+    return rotation[:, :2].T.ravel()

@@ -1,0 +1,121 @@
+"""MagBot/Transport-v0: carry the held cube across two lanes of traffic movers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from magbot_rl import rewards
+from magbot_rl.model.layout import TileLayout
+from magbot_rl.model.scene import CubeConfig, MagBotConfig, SceneConfig
+from magbot_rl.sim.simulation import Collisions, Simulation
+from magbot_rl.tasks.base import Task, rotation_6d
+from magbot_rl.tasks.pick_place import HORIZONTAL
+
+
+@dataclass(frozen=True)
+class TransportConfig:
+    """MagBot/Transport-v0: carry the held cube in +y across two lanes of traffic to a goal beyond them."""
+
+    traffic_speed_m_s: tuple[float, float] = (0.2, 0.35)  # range of the traffic movers' speeds
+    tolerance_m: float = 0.02  # success radius of the cube centre
+    # Weight of rewards.progress: the step's decrease of the cube-to-goal distance, scale 0.02 m. A progress term
+    # (not a per-step distance penalty) so that ending the episode early by a collision never pays.
+    w_progress: float = 1.0
+    w_success: float = 2.0  # weight of the success indicator
+    w_collision: float = 1.0  # weight of rewards.collision, per kind
+    w_workspace: float = 0.2  # weight of rewards.workspace
+    w_time: float = 0.01  # weight of rewards.time_step
+    terminate_on_collision: bool = True  # end the episode at any collision
+
+
+TRANSPORT_LAYOUT = TileLayout.grid(8, 7)  # 1.92 m x 1.68 m
+TRAFFIC_LANES_Y_M = (0.60, 1.15)  # the traffic movers patrol these lines along x
+TRAFFIC_RANGE_X_M = (0.12, 1.80)
+TRANSPORT_START_Y_M, TRANSPORT_GOAL_Y_M = 0.49, 1.713  # gripper (and cube) y at the start and at the goal
+CARRY_Z_M = 0.20
+
+
+def traffic_position(phase_m: float, time_s: float, speed_m_s: float) -> float:
+    """x (m) of a traffic mover that bounces along TRAFFIC_RANGE_X_M: a triangle wave of the travelled distance."""
+    low, high = TRAFFIC_RANGE_X_M
+    span = high - low
+    travelled = (phase_m + speed_m_s * time_s) % (2 * span)
+    return low + (travelled if travelled <= span else 2 * span - travelled)
+
+
+class TransportTask(Task):
+    name = "MagBot/Transport-v0"
+    config_type = TransportConfig
+    default_axes = ("x", "y")
+    max_episode_steps = 800
+
+    def scene(self) -> SceneConfig:
+        start = (0.96, TRANSPORT_START_Y_M, CARRY_Z_M, HORIZONTAL, 0.0, 0.0, 0.010)
+        traffic = tuple((TRAFFIC_RANGE_X_M[0] + 0.3 * k, y, 0.0) for k, y in enumerate(TRAFFIC_LANES_Y_M))
+        return SceneConfig(
+            layout=TRANSPORT_LAYOUT,
+            magbots=(MagBotConfig(start),),
+            free_movers=traffic,
+            cubes=(CubeConfig((0.96, TRANSPORT_START_Y_M, CARRY_Z_M)),),
+        )
+
+    def start(self, sim: Simulation, rng: np.random.Generator) -> None:
+        x = rng.uniform(0.80, 1.12)
+        gripper = np.array([x, TRANSPORT_START_Y_M, CARRY_Z_M, HORIZONTAL, 0.0, 0.0, 0.010])
+        span = TRAFFIC_RANGE_X_M[1] - TRAFFIC_RANGE_X_M[0]
+        self.traffic = [
+            (rng.uniform(0, 2 * span), rng.uniform(*self.config.traffic_speed_m_s)) for _ in TRAFFIC_LANES_Y_M
+        ]
+        # Start the traffic where its schedule has it, and hold the cube.
+        starts = np.array([[traffic_position(p, 0.0, v), y, 0.0] for (p, v), y in zip(self.traffic, TRAFFIC_LANES_Y_M)])
+        sim.reset(magbot_poses=gripper[None], free_movers=starts)
+        sim.grip_cube()
+        self.goal = np.array([rng.uniform(0.80, 1.12), TRANSPORT_GOAL_Y_M, CARRY_Z_M])
+        self.start_time = sim.time_s
+        self.last_distance_m = self._distance(sim)
+
+    def traffic_schedule(self, time_s: float) -> np.ndarray:
+        """Where the traffic movers are planned to be at simulated time ``time_s``: ``(lanes, 2)``."""
+        t = time_s - self.start_time
+        return np.array([[traffic_position(p, t, v), y] for (p, v), y in zip(self.traffic, TRAFFIC_LANES_Y_M)])
+
+    def before_step(self, sim: Simulation, step: int) -> None:
+        ahead = self.traffic_schedule(sim.time_s + sim.control_period_s)
+        sim.command_movers(np.column_stack([ahead, np.zeros(len(ahead))]), [3, 4])
+
+    def achieved_goal(self, sim: Simulation) -> np.ndarray:
+        return sim.cube_pose()[0]
+
+    def observation(self, sim: Simulation) -> np.ndarray:
+        position, quat = sim.cube_pose()
+        traffic = np.concatenate([sim.mover_poses()[3:, :2], sim.mover_velocities()[3:, :2]], axis=1).ravel()
+        return np.concatenate([position, rotation_6d(quat), self.goal, self.goal - position, traffic])
+
+    def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        low = np.concatenate([[-0.5, -0.5, -0.1], -np.ones(6), [-0.5, -0.5, -0.1], -3 * np.ones(3),
+                              np.tile([-0.5, -0.5, -3.0, -3.0], 2)])  # fmt: skip
+        high = np.concatenate([[2.5, 2.5, 0.6], np.ones(6), [2.5, 2.5, 0.6], 3 * np.ones(3),
+                               np.tile([2.5, 2.5, 3.0, 3.0], 2)])  # fmt: skip
+        return low, high
+
+    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
+        c = self.config
+        success = self.success(achieved, desired, np.ones(achieved.shape[:-1], dtype=bool)).astype(float)
+        return {"success": c.w_success * success}
+
+    def success(self, achieved: np.ndarray, desired: np.ndarray, released: np.ndarray) -> np.ndarray:
+        return rewards.reached(achieved, desired, self.config.tolerance_m) > 0
+
+    def _distance(self, sim: Simulation) -> float:
+        return float(np.linalg.norm(self.goal - sim.cube_pose()[0]))
+
+    def step_terms(self, sim: Simulation, collisions: Collisions, projection: float) -> dict[str, float]:
+        c = self.config
+        terms = super().step_terms(sim, collisions, projection)
+        distance = self._distance(sim)
+        terms["progress"] = float(c.w_progress * rewards.progress(-self.last_distance_m, -distance, 0.02))
+        terms["time"] = c.w_time * rewards.time_step()
+        self.last_distance_m = distance
+        return terms
