@@ -25,7 +25,7 @@ def control_loop(sim: Simulation, targets: np.ndarray, periods_per_target: int) 
     controls = []
     start = time.perf_counter()
     for target in targets:
-        sim.command_gripper(target)
+        sim.magbots[0].command_gripper(target)
         for _ in range(periods_per_target):
             sim.step()
             controls.append(sim.last_controls())

@@ -7,6 +7,8 @@ import gymnasium as gym
 
 from magbot_rl.tasks import TASKS
 
+ENV_IDS = tuple(task.name for task in TASKS)
+
 for _task in TASKS:
     if _task.name not in gym.registry:
         gym.register(

@@ -8,16 +8,21 @@ from magbot_rl.model.kinematics import (
     describe_limits,
     forward_kinematics,
     inverse_kinematics,
-    lowest_safe_gripper_height,
+    lowest_pad_height,
     sample_reachable_poses,
 )
 from magbot_rl.model.layout import TileLayout
 from magbot_rl.model.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig, build_model
-from magbot_rl.sim.simulation import Collisions, Simulation
+from magbot_rl.robot import CommandReport, MagBot, Mover
+from magbot_rl.sim.collisions import Collisions
+from magbot_rl.sim.simulation import Simulation
 
 __all__ = [
     "GEOMETRY",
     "Collisions",
+    "CommandReport",
+    "MagBot",
+    "Mover",
     "CubeConfig",
     "MagBotConfig",
     "MotionLimits",
@@ -34,6 +39,6 @@ __all__ = [
     "describe_limits",
     "forward_kinematics",
     "inverse_kinematics",
-    "lowest_safe_gripper_height",
+    "lowest_pad_height",
     "sample_reachable_poses",
 ]

@@ -35,13 +35,13 @@ def main(argv: list[str] | None = None) -> None:
     start = time.perf_counter()
     worst = np.zeros(7)
     for label, pose, single_track in WAYPOINTS:
-        sim.command_gripper(np.array(pose), single_track)
+        sim.magbots[0].command_gripper(np.array(pose), single_track)
         collisions = sim.step(periods)
-        while sim.switching_mode():
+        while sim.magbots[0].switching_mode():
             collisions = collisions.union(sim.step(periods))
-        error = (sim.gripper_pose() - np.array(pose)) * _SCALE
+        error = (sim.magbots[0].gripper_pose() - np.array(pose)) * _SCALE
         worst = np.maximum(worst, np.abs(error))
-        mode = "single-track" if sim.single_track() else "default"
+        mode = "single-track" if sim.magbots[0].single_track() else "default"
         note = f"  collisions: {collisions.counts()}" if collisions else ""
         print(f"{label:30s} {mode:>12s} | " + " ".join(f"{e:+7.3f}" for e in error) + note)
     wall = time.perf_counter() - start

@@ -69,7 +69,10 @@ def run_episodes(env: gym.Env, act, episodes: int, seed: int, frames: list | Non
             record.length += 1
             for kind, count in info["collisions"].items():
                 record.collisions[kind] += count
-            record.tracking_error_m.append(float(np.linalg.norm(sim.gripper_pose()[:3] - sim.gripper_setpoint()[:3])))
+            magbot = sim.magbots[0]
+            record.tracking_error_m.append(
+                float(np.linalg.norm(magbot.gripper_pose()[:3] - magbot.gripper_setpoint()[:3]))
+            )
             if recording:
                 frames.append(env.render())
         record.success, record.time_s = bool(info["is_success"]), record.length * sim.control_period_s

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from magbot_rl.control.action_maps import MOVER_STEP
 from magbot_rl.model.constants import GEOMETRY
 from magbot_rl.model.kinematics import inverse_kinematics
 from magbot_rl.tasks.pick_place import GRIP_ABOVE_CENTRE_M, PickPlaceTask
@@ -22,19 +23,19 @@ CLEARANCE_M = 0.012  # above the goal pedestal while carrying
 
 def _action_towards(env, waypoint: np.ndarray, single_track: bool | None = None) -> np.ndarray:
     """Action moving the set-point towards ``waypoint`` (7,), as far as one step allows."""
-    sim = env.sim
+    magbot, action_map = env.magbot, env.action_map
     if env.action_mode == "movers":
-        if single_track is not None and single_track != sim.single_track():
+        if single_track is not None and single_track != magbot.single_track():
             return _mode_switch_by_movers(env, waypoint, single_track)
-        if sim.switching_mode():
-            waypoint = sim.gripper_target()
-        movers = inverse_kinematics(waypoint, sim.scene.z_m, sim.single_track())
-        step = (movers - sim.mover_setpoints()[:3]) / env.MOVER_STEP
+        if magbot.switching_mode():
+            waypoint = magbot.gripper_target()
+        movers = inverse_kinematics(waypoint, env.sim.scene.z_m, magbot.single_track())
+        step = (movers - magbot.mover_targets()) / MOVER_STEP
         return np.clip(step.ravel(), -1.0, 1.0)
-    delta = (waypoint - sim.gripper_target())[env.axis_index] / env.axis_step
+    delta = (waypoint - magbot.gripper_target())[action_map.axis_index] / action_map.axis_step
     action = np.clip(delta, -1.0, 1.0)
     if env.task.needs_mode_switch:
-        mode = sim.single_track() if single_track is None else single_track
+        mode = magbot.single_track() if single_track is None else single_track
         action = np.append(action, 1.0 if mode else -1.0)
     return action
 
@@ -43,15 +44,15 @@ def _mode_switch_by_movers(env, waypoint: np.ndarray, single_track: bool) -> np.
     """With mover actions a mode switch is done by hand: raise the platform to its top height (linkage k3
     vertical), then carry mover 3 a few millimetres across to the other side."""
     sim = env.sim
-    top = sim.gripper_setpoint()
+    top = sim.magbots[0].gripper_setpoint()
     top[2] = GEOMETRY.z_p_max + sim.scene.z_m + GEOMETRY.n * np.cos(top[3])
-    movers = inverse_kinematics(top, sim.scene.z_m, sim.single_track())
-    z_p = sim.gripper_setpoint()[2] - GEOMETRY.n * np.cos(top[3]) - sim.scene.z_m
+    movers = inverse_kinematics(top, sim.scene.z_m, sim.magbots[0].single_track())
+    z_p = sim.magbots[0].gripper_setpoint()[2] - GEOMETRY.n * np.cos(top[3]) - sim.scene.z_m
     if z_p >= GEOMETRY.z_p_max - 1e-4:  # at the top: push mover 3 across
         heading = top[5]
         inward = np.array([-np.sin(heading), np.cos(heading)])  # from mover 3 towards the platform
         movers[2, :2] += (0.005 if single_track else -0.005) * inward
-    step = (movers - sim.mover_setpoints()[:3]) / env.MOVER_STEP
+    step = (movers - sim.magbots[0].mover_targets()) / MOVER_STEP
     return np.clip(step.ravel(), -1.0, 1.0)
 
 
@@ -74,7 +75,7 @@ class ReachExpert:
 
     def __call__(self, observation) -> np.ndarray:
         env = self.env
-        waypoint = env.sim.gripper_setpoint()
+        waypoint = env.sim.magbots[0].gripper_setpoint()
         waypoint[:3] = env.task.target_pose[:3]
         if env.action_mode == "movers" or env.task.config.orientation:
             waypoint[3:6] = env.task.target_pose[3:6]
@@ -98,7 +99,7 @@ class PickPlaceExpert:
         cube, _ = sim.cube_pose()
         goal = env.task.goal[:3]
         flip = env.task.config.flip
-        pose = sim.gripper_setpoint()
+        pose = sim.magbots[0].gripper_setpoint()
         beta = np.pi if flip and self.phase >= 5 else 0.0
         grip = lambda x, y, z, f: np.array([x, y, z + GRIP_ABOVE_CENTRE_M, -np.pi / 2, beta, 0.0, f])  # noqa: E731
         open_f, closed_f = GEOMETRY.finger_opening_max_m, CLOSED_ON_CUBE_M
@@ -147,7 +148,7 @@ class TransportExpert:
 
     def __call__(self, observation) -> np.ndarray:
         env, sim = self.env, self.env.sim
-        pose, target = sim.gripper_setpoint(), sim.gripper_target()
+        pose, target = sim.magbots[0].gripper_setpoint(), sim.magbots[0].gripper_target()
         spots = [TRANSPORT_START_Y_M, 1.163, TRANSPORT_GOAL_Y_M]  # before lane 1, between the lanes, the goal row
         if self.crossing and abs(pose[1] - spots[self.lane + 1]) < 1e-3:
             self.lane, self.crossing = self.lane + 1, False
@@ -182,7 +183,7 @@ class SingleTrackExpert:
 
     def __call__(self, observation) -> np.ndarray:
         env, sim = self.env, self.env.sim
-        pose = sim.gripper_setpoint()
+        pose = sim.magbots[0].gripper_setpoint()
         low_z = GEOMETRY.z_p_min + 0.002 + sim.scene.z_m + GEOMETRY.n  # mover 3 right below the platform
         start_x, start_y = env.task.route[-1][0], 0.32
         plan = [
@@ -192,7 +193,7 @@ class SingleTrackExpert:
             np.array([env.task.goal[0] + 0.05, CORRIDOR_Y_M, low_z, 0.0, 0.0, 0.0, 0.0]),  # 3: through
         ]
         waypoint = plan[self.phase]
-        arrived = _close(pose, waypoint) and sim.single_track() and not sim.switching_mode()
+        arrived = _close(pose, waypoint) and sim.magbots[0].single_track() and not sim.magbots[0].switching_mode()
         if self.phase == 1:
             if self._may_go():
                 self.phase = 2

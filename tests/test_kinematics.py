@@ -6,9 +6,8 @@ import pytest
 from magbot_rl import GEOMETRY, Limit, TileLayout, check_workspace, forward_kinematics, inverse_kinematics
 from magbot_rl.model.kinematics import (
     describe_limits,
-    lowest_safe_gripper_height,
+    lowest_pad_height,
     mover_distances,
-    reachable_fraction,
     sample_reachable_poses,
 )
 
@@ -132,21 +131,18 @@ def test_workspace_detects_movers_over_a_hole_and_overlapping_movers():
     assert flags & Limit.MOVER_OVERLAP
 
 
-def test_lowest_safe_height_keeps_the_finger_tips_above_the_tiles():
-    z_p = np.linspace(G.z_p_min, G.z_p_max, 5)
-    z = lowest_safe_gripper_height(z_p)
-    cos_alpha = (z - z_p - 0.001) / G.n
-    np.testing.assert_allclose(z + G.finger_tip_length_m * cos_alpha, G.tile_clearance_m, atol=1e-12)
+def test_lowest_pad_height_matches_the_pad_boxes_of_the_model():
+    """The workspace's pad model against the MJCF: the lowest corner of the two pad geoms, as MuJoCo places them."""
+    from magbot_rl.sim.simulation import Simulation
 
-
-def test_reachable_fraction_finds_the_workspace_edge_along_a_segment():
-    layout = TileLayout.grid(4, 3)
-    start = np.array([0.48, 0.36, 0.38, 0.0, 0.0, 0.0, 0.01])
-    end = start.copy()
-    end[0] = -0.5  # far off the tiles
-    t, reachable = reachable_fraction(start, end, False, layout, bisections=12)
-    assert reachable and 0.0 < t < 1.0
-    assert check_workspace(start + t * (end - start), False, layout) == Limit.NONE
-    assert check_workspace(start + (t + 2.0**-12) * (end - start), False, layout) == Limit.OFF_TILES
-    assert reachable_fraction(start, start, False, layout) == (1.0, True)
-    assert reachable_fraction(end, end, False, layout) == (0.0, False)
+    sim = Simulation()
+    for pose in ([0.48, 0.36, 0.03, -2.6, 0.9, 0.3, 0.010], [0.48, 0.60, 0.25, -1.2, -2.0, 0.0, 0.004]):
+        sim.reset(magbot_poses=np.array([pose]))
+        model, data = sim.model, sim.data
+        lowest = np.inf
+        for side in ("left", "right"):
+            geom = model.geom(f"magbot0/pad_{side}").id
+            corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T * model.geom_size[geom]
+            world = data.geom_xpos[geom] + corners @ data.geom_xmat[geom].reshape(3, 3).T
+            lowest = min(lowest, world[:, 2].min())
+        np.testing.assert_allclose(lowest_pad_height(np.array(pose)), lowest, atol=2e-5)

@@ -25,11 +25,10 @@ def test_scene_runs_one_second_of_noisy_targets_without_warnings(scene):
             target[6] = np.clip(target[6], 0.0, G.finger_opening_max_m)
             z_p = np.clip(target[2] - G.n * np.cos(target[3]) - scene.z_m, G.z_p_min + 1e-4, G.z_p_max - 1e-4)
             target[2] = z_p + G.n * np.cos(target[3]) + scene.z_m
-            sim.command_gripper(target, magbot=b)
+            sim.magbots[b].command_gripper(target)
         if len(free):
-            sim.command_movers(
-                free + rng.normal(0.0, [0.002, 0.002, 0.02], free.shape), list(range(3 * len(starts), scene.n_movers))
-            )
+            for mover, target in zip(sim.free_movers, free + rng.normal(0.0, [0.002, 0.002, 0.02], free.shape)):
+                mover.command(target)
         sim.step()
     assert sim.warnings() == {}
     assert np.isfinite(sim.data.qpos).all() and np.isfinite(sim.data.qvel).all()
@@ -78,21 +77,21 @@ def test_reset_closes_the_chain_exactly(single_track):
         sim.reset(magbot_poses=pose[None])
         equality = sim.data.efc_type[: sim.data.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
         assert np.abs(sim.data.efc_pos[: sim.data.nefc][equality]).max() < 1e-9
-        np.testing.assert_allclose(sim.gripper_pose(), pose, atol=1e-9)
+        np.testing.assert_allclose(sim.magbots[0].gripper_pose(), pose, atol=1e-9)
 
 
 def test_mover_yaws_drive_alpha_beta_and_fingers_through_the_gear_train():
     """Turning movers 1 and 2 against each other tilts alpha, together turns beta; mover 3 opens the fingers."""
     sim = Simulation(SceneConfig())
-    movers = sim.mover_setpoints()
+    movers = sim.magbots[0].mover_setpoints()
     turned = movers.copy()
     turned[0, 2] += 0.3  # mover 1 and 2 in opposite senses: alpha = -0.3 / s
     turned[1, 2] -= 0.3
     turned[:2, 2] += 0.2  # both the same way: beta = -0.2 / s
     turned[2, 2] += G.s3_rad_per_m * 0.004  # mover 3: 4 mm more opening
-    sim.command_movers(turned)
+    sim.magbots[0].command_movers(turned)  # projected onto the linkage: these yaws are what it can take
     sim.step(50)
-    measured = sim.gripper_pose()
+    measured = sim.magbots[0].gripper_pose()
     expected, _ = forward_kinematics(turned)
     assert expected[3] == pytest.approx(-0.3 / G.s1) and expected[4] == pytest.approx(-0.2 / G.s1)
     assert expected[6] == pytest.approx(0.014 + 0.3 / (G.s1 * G.s3_rad_per_m))  # alpha also turns the screw
@@ -109,7 +108,7 @@ def test_payload_shows_in_the_mover_wrenches():
     for mass in (0.004, 0.204):
         sim = Simulation(grasp_scene(mass))
         _grasp_and_lift(sim)
-        forces.append(sim.mover_wrenches()[:, 2].sum())
+        forces.append(sim.magbots[0].mover_wrenches()[:, 2].sum())
     assert forces[1] - forces[0] == pytest.approx(0.2 * 9.81, rel=0.05)
 
 
@@ -122,11 +121,11 @@ def _grasp_and_lift(sim):
         ((x, y, z + 0.001, 0.010), 40),
         ((x, y, z + 0.051, 0.010), 50),
     ):
-        sim.command_gripper(np.array([target[0], target[1], target[2], -np.pi / 2, 0.0, 0.0, target[3]]))
+        sim.magbots[0].command_gripper(np.array([target[0], target[1], target[2], -np.pi / 2, 0.0, 0.0, target[3]]))
         sim.step(periods)
 
 
 def test_ik_targets_are_where_the_model_puts_the_movers():
     sim = Simulation(SceneConfig())
     pose = np.array(sim.scene.magbots[0].pose)
-    np.testing.assert_allclose(sim.mover_poses()[:, [0, 1, 5]], inverse_kinematics(pose), atol=1e-12)
+    np.testing.assert_allclose(sim.magbots[0].mover_poses()[:, [0, 1, 5]], inverse_kinematics(pose), atol=1e-12)

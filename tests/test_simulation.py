@@ -4,10 +4,12 @@ classifies collisions (also between control steps) and rejects bad commands."""
 import numpy as np
 import pytest
 
-from magbot_rl import GEOMETRY, TileLayout, sample_reachable_poses
+from magbot_rl import GEOMETRY, MOVER, TileLayout, check_workspace, sample_reachable_poses
 from magbot_rl.control.planner import MotionLimits
+from magbot_rl.model.kinematics import mover_distances
 from magbot_rl.model.layout import squares_overlap
 from magbot_rl.model.scene import MagBotConfig, PedestalConfig, SceneConfig
+from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
 from tests.conftest import CUBE_XYZ, assert_pose_close, grasp_scene
 
@@ -16,15 +18,20 @@ SETTLE_PERIODS = 50  # 2 s at the default 40 ms period
 
 @pytest.mark.parametrize("single_track", [False, True])
 def test_measured_pose_follows_the_kinematics_for_random_static_poses(single_track):
-    start = (0.48, 0.36, 0.38, 0.0, 0.0, 0.0, 0.008)
-    sim = Simulation(SceneConfig(magbots=(MagBotConfig(start, single_track),)))
+    # An 8 x 6 floor and poses around its middle: there the straight way from one pose to the next stays clean.
+    start = (0.96, 0.72, 0.38, 0.0, 0.0, 0.0, 0.008)
+    sim = Simulation(SceneConfig(layout=TileLayout.grid(8, 6), magbots=(MagBotConfig(start, single_track),)))
     rng = np.random.default_rng(11 + single_track)
-    poses = sample_reachable_poses(rng, 24, sim.scene.layout, single_track, gamma_range_rad=(-np.pi, np.pi))
+    poses = sample_reachable_poses(rng, 400, sim.scene.layout, single_track, gamma_range_rad=(-np.pi, np.pi))
+    poses = poses[(np.abs(poses[:, 0] - 0.96) < 0.4) & (np.abs(poses[:, 1] - 0.72) < 0.3)][:24]
+    magbot, reached = sim.magbots[0], 0
     for pose in poses:
-        sim.command_gripper(pose)
+        # The straight way there may cross poses that would leave the tiles: then it stops short, on the way.
+        reached += magbot.command_gripper(pose).projection < 1e-9
         sim.step(SETTLE_PERIODS)
-        assert_pose_close(sim.gripper_pose(), pose)
-        assert sim.single_track() == single_track
+        assert_pose_close(magbot.gripper_pose(), magbot.gripper_target())
+        assert magbot.single_track() == single_track
+    assert reached >= 20
     assert sim.warnings() == {}
 
 
@@ -32,27 +39,29 @@ def test_mode_switch_default_single_track_default_without_collision():
     sim = Simulation()
     default_pose = np.array([0.46, 0.38, 0.37, -0.3, 0.2, 0.1, 0.006])
     single_pose = np.array([0.50, 0.34, 0.38, -0.1, -0.4, -0.15, 0.012])
-    sim.command_gripper(default_pose)
+    sim.magbots[0].command_gripper(default_pose)
     sim.step(SETTLE_PERIODS)
     for pose, single_track in ((single_pose, True), (default_pose, False)):
-        sim.command_gripper(pose, single_track)
+        sim.magbots[0].command_gripper(pose, single_track)
         seen = sim.step(1)
-        assert sim.switching_mode()
-        top = 0.0
-        while sim.switching_mode():
+        assert sim.magbots[0].switching_mode()
+        closest = np.inf  # the mover 1-2 distance is smallest at the top height, where the modes meet
+        while sim.magbots[0].switching_mode():
             seen = seen.union(sim.step(1))
-            top = max(top, sim.gripper_setpoint()[2] - GEOMETRY.n * np.cos(sim.gripper_setpoint()[3]) - 0.001)
+            plan = sim.last_mover_setpoints()
+            closest = min(closest, np.linalg.norm(plan[:, 1, :2] - plan[:, 0, :2], axis=-1).min())
             assert sim.time_s < 30, "mode switch did not finish"
-        assert top == pytest.approx(GEOMETRY.z_p_max, abs=1e-6)  # it went through the top height
+        assert closest == pytest.approx(mover_distances(GEOMETRY.z_p_max)[0], abs=1e-6)  # it went over the top
         seen = seen.union(sim.step(SETTLE_PERIODS))
         assert not seen, seen
-        assert sim.single_track() == single_track
-        mover3_side = (sim.mover_poses()[2, :2] - sim.mover_poses()[:2, :2].mean(0)) @ [
+        assert sim.magbots[0].single_track() == single_track
+        movers = sim.magbots[0].mover_poses()
+        mover3_side = (movers[2, :2] - movers[:2, :2].mean(0)) @ [
             np.sin(pose[5]),
             -np.cos(pose[5]),
         ]
         assert (mover3_side < GEOMETRY.y_b3 + GEOMETRY.y_t3) == single_track  # mover 3 really crossed over
-        assert_pose_close(sim.gripper_pose(), pose)
+        assert_pose_close(sim.magbots[0].gripper_pose(), pose)
     assert sim.warnings() == {}
 
 
@@ -65,12 +74,12 @@ def test_grasp_lift_5cm_and_carry_03m_at_half_a_metre_per_second():
         return sim.data.qpos[cube_adr : cube_adr + 3].copy()
 
     def go(pose_xyz_f, periods):
-        sim.command_gripper(np.array([*pose_xyz_f[:3], -np.pi / 2, 0.0, 0.0, pose_xyz_f[3]]))
+        sim.magbots[0].command_gripper(np.array([*pose_xyz_f[:3], -np.pi / 2, 0.0, 0.0, pose_xyz_f[3]]))
         return sim.step(periods)
 
     assert not go((x, y, z + 0.001, 0.017), 25)  # slide the open fingers around the cube
     assert not go((x, y, z + 0.001, 0.010), 40)  # close: the pads squeeze the 16 mm cube
-    assert 0.0155 < sim.finger_opening() < 0.0161  # stopped by the cube, not at the commanded 10 mm
+    assert 0.0155 < sim.magbots[0].finger_opening() < 0.0161  # stopped by the cube, not at the commanded 10 mm
     assert not go((x, y, z + 0.051, 0.010), 25)
     lifted = cube_position()
     assert lifted[2] - z == pytest.approx(0.05, abs=0.002)
@@ -80,7 +89,7 @@ def test_grasp_lift_5cm_and_carry_03m_at_half_a_metre_per_second():
     sim.step(25)
     carried = cube_position()
     np.testing.assert_allclose(carried - lifted, [0.3, 0.0, 0.0], atol=0.002)
-    gripper = sim.gripper_pose()
+    gripper = sim.magbots[0].gripper_pose()
     assert np.linalg.norm(carried - gripper[:3]) < 0.003  # still between the pads
     assert sim.warnings() == {}
 
@@ -92,14 +101,14 @@ def test_sixty_seconds_of_random_valid_targets_stay_finite():
     for second in range(60):
         single_track = bool(rng.integers(2))
         target = sample_reachable_poses(rng, 1, sim.scene.layout, single_track)[0]
-        try:
-            sim.command_gripper(target, single_track)
-            switches += single_track != sim.single_track()
-        except ValueError as error:  # raising the platform here would put a mover off the tiles
-            assert "cannot switch mode here" in str(error)
-            sim.command_gripper(sample_reachable_poses(rng, 1, sim.scene.layout, sim.single_track())[0])
+        magbot = sim.magbots[0]
+        before = magbot.single_track()
+        magbot.command_gripper(target, single_track)  # projected where the way there would leave the tiles
         sim.step(25)
-        measured = np.concatenate([sim.gripper_pose(), sim.mover_poses().ravel(), sim.mover_wrenches().ravel()])
+        switches += before != magbot.single_track()
+        measured = np.concatenate(
+            [magbot.gripper_pose(), magbot.mover_poses().ravel(), magbot.mover_wrenches().ravel()]
+        )
         assert np.isfinite(measured).all(), f"non-finite state after {second + 1} s"
     assert np.isfinite(sim.data.qpos).all() and np.isfinite(sim.data.qvel).all()
     assert switches >= 10
@@ -113,7 +122,7 @@ def test_setpoints_respect_the_motion_limits():
     dt = sim.model.opt.timestep
     worst_speed = worst_accel = worst_yaw_rate = 0.0
     for target in sample_reachable_poses(rng, 12, sim.scene.layout):
-        sim.command_gripper(target)
+        sim.magbots[0].command_gripper(target)
         previous_velocity = None
         for _ in range(30):
             sim.step()
@@ -135,32 +144,42 @@ def test_movers_driven_into_each_other_collide_and_the_contact_is_not_missed():
     scene = SceneConfig(magbots=(), free_movers=((0.2, 0.36, 0.0), (0.76, 0.36, 0.0)))
     sim = Simulation(scene)
     first_hit = None
+
+    def head_for_each_other():  # each other's start, i.e. through each other: the boxes must touch on the way
+        sim.movers[0].command(np.array([0.76, 0.36, 0.0]))
+        sim.movers[1].command(np.array([0.2, 0.36, 0.0]))
+
     for period in range(40):
-        # Head for each other's start, i.e. through each other: the boxes must touch on the way.
-        sim.command_movers(np.array([[0.76, 0.36, 0.0], [0.2, 0.36, 0.0]]))
+        head_for_each_other()
         if sim.step() and first_hit is None:
             first_hit = period
     assert first_hit is not None
     sim.reset()
-    sim.command_movers(np.array([[0.76, 0.36, 0.0], [0.2, 0.36, 0.0]]))
+    head_for_each_other()
     assert (0, 1) in sim.step(first_hit + 1).mover_mover
 
 
-def test_mover_driven_over_a_hole_is_off_the_tiles():
+def test_a_mover_command_stops_at_a_hole_and_a_raw_one_goes_off_the_tiles():
     scene = SceneConfig(layout=TileLayout.grid(4, 3, holes=((2, 1),)), magbots=(), free_movers=((0.12, 0.36, 0.0),))
     sim = Simulation(scene)
-    sim.command_movers(np.array([[0.36, 0.36, 0.0]]))  # flush against the hole's edge: still on the tiles
+    mover = sim.movers[0]
+    report = mover.command(np.array([0.60, 0.36, 0.0]))  # into the hole: shortened to its edge (and the margin)
     assert not sim.step(25)
-    sim.command_movers(np.array([[0.60, 0.36, 0.0]]))  # into the hole
+    edge = 0.48 - 0.0775 - sim.workspace_margin_m
+    assert mover.pose()[0] == pytest.approx(edge, abs=1e-4)
+    assert report.projection == pytest.approx(0.60 - edge, abs=1e-3)
+    mover.command_unsafe(np.array([0.60, 0.36, 0.0]))  # the explicit raw command goes where it is sent
     seen = sim.step(25)
     assert seen.mover_off_tiles == (0,)
-    assert seen.counts() == {"mover_mover": 0, "mover_off_tiles": 1, "magbot_tiles": 0, "magbot_objects": 0}
+    assert seen.counts() == {kind: int(kind == "mover_off_tiles") for kind in Collisions.kinds()}
 
 
 def test_turning_at_the_layout_edge_sweeps_the_corners_off_the_tiles():
     sim = Simulation(SceneConfig(magbots=(), free_movers=((0.0775, 0.36, 0.0),)))  # flush with the edge
     assert not sim.step(2)
-    sim.command_movers(np.array([[0.0775, 0.36, np.pi / 4]]))
+    report = sim.movers[0].command(np.array([0.0775, 0.36, np.pi / 4]))  # would sweep a corner off: refused
+    assert report.refused and not sim.step(10)
+    sim.movers[0].command_unsafe(np.array([0.0775, 0.36, np.pi / 4]))
     assert sim.step(10).mover_off_tiles == (0,)
 
 
@@ -170,11 +189,11 @@ def test_a_contact_that_starts_and_ends_between_control_steps_is_seen():
     lane_y = 0.30 + 0.0775 * np.sqrt(2) + 0.0775 - 0.002  # the corner reaches 2 mm into mover 1's lane
     scene = SceneConfig(magbots=(), free_movers=((0.48, 0.30, np.pi / 4), (0.16, lane_y, 0.0)))
     sim = Simulation(scene, control_period_s=0.1)
-    sim.command_movers(np.array([[0.81, lane_y, 0.0]]), [1])
+    sim.movers[1].command(np.array([0.81, lane_y, 0.0]))
 
     def overlapping():
-        p = sim.mover_poses()
-        return bool(squares_overlap(p[0, :2], p[0, 5], p[1, :2], p[1, 5]))
+        a, b = sim.movers[0].pose(), sim.movers[1].pose()
+        return bool(squares_overlap(a[:2], a[5], b[:2], b[5]))
 
     unseen_at_period_ends = []
     for _ in range(8):
@@ -192,7 +211,7 @@ def test_gripper_against_an_object_and_against_the_tiles_is_a_collision():
         pedestals=(PedestalConfig((x, y), (0.03, 0.03), z + 0.01),),
     )
     sim = Simulation(scene)
-    sim.command_gripper(np.array([x, y, z + 0.001, -np.pi / 2, 0.0, 0.0, 0.005]))  # into the pedestal's side
+    sim.magbots[0].command_gripper(np.array([x, y, z + 0.001, -np.pi / 2, 0.0, 0.0, 0.005]))  # into the pedestal's side
     assert (0, "pedestal0") in sim.step(25).magbot_objects
 
     low = np.array([0.48, 0.60, 0.012, -np.pi, 0.0, 0.0, 0.005])  # pointing down, just above the safe height
@@ -205,37 +224,47 @@ def test_gripper_against_an_object_and_against_the_tiles_is_a_collision():
 def test_reset_is_seeded_and_restores_the_start():
     sim = Simulation(seed=3)
     sim.reset(seed=3, randomize=True)
-    first = sim.gripper_pose()
-    sim.command_gripper(sample_reachable_poses(np.random.default_rng(0), 1, sim.scene.layout)[0])
+    first = sim.magbots[0].gripper_pose()
+    sim.magbots[0].command_gripper(sample_reachable_poses(np.random.default_rng(0), 1, sim.scene.layout)[0])
     sim.step(10)
     moved = sim.data.qpos.copy()
     sim.reset(seed=3, randomize=True)
-    np.testing.assert_allclose(sim.gripper_pose(), first, atol=1e-12)
-    sim.command_gripper(sample_reachable_poses(np.random.default_rng(0), 1, sim.scene.layout)[0])
+    np.testing.assert_allclose(sim.magbots[0].gripper_pose(), first, atol=1e-12)
+    sim.magbots[0].command_gripper(sample_reachable_poses(np.random.default_rng(0), 1, sim.scene.layout)[0])
     sim.step(10)
     np.testing.assert_array_equal(sim.data.qpos, moved)  # deterministic physics
     sim.reset()
-    np.testing.assert_allclose(sim.gripper_pose(), sim.scene.magbots[0].pose, atol=1e-9)
+    np.testing.assert_allclose(sim.magbots[0].gripper_pose(), sim.scene.magbots[0].pose, atol=1e-9)
     assert sim.time_s == 0.0
 
 
-def test_bad_commands_give_clear_errors_and_change_nothing():
+def test_unreachable_commands_are_projected_and_bad_ones_give_clear_errors():
     sim = Simulation()
-    before = sim.gripper_setpoint()
+    magbot = sim.magbots[0]
+    before = magbot.gripper_setpoint()
     with pytest.raises(ValueError, match=r"pose\[\]\.beta"):
-        sim.command_gripper(np.array([0.48, 0.36, 0.38, 0.0, np.nan, 0.0, 0.01]))
-    with pytest.raises(ValueError, match="unreachable.*PLATFORM_HEIGHT"):
-        sim.command_gripper(np.array([0.48, 0.36, 0.50, 0.0, 0.0, 0.0, 0.01]))
-    with pytest.raises(ValueError, match="unreachable.*OFF_TILES"):
-        sim.command_gripper(np.array([0.05, 0.36, 0.38, 0.0, 0.0, 0.0, 0.01]))
+        magbot.command_gripper(np.array([0.48, 0.36, 0.38, 0.0, np.nan, 0.0, 0.01]))
     with pytest.raises(ValueError, match=r"targets\[0\]\.x"):
-        sim.command_movers(np.array([[np.inf, 0.3, 0.0]]), [0])
-    with pytest.raises(ValueError, match="one target per mover index"):
-        sim.command_movers(np.zeros((1, 3)), [7])
+        magbot.command_movers(np.array([[np.inf, 0.3, 0.0], [0, 0, 0], [0, 0, 0]]))
+    with pytest.raises(ValueError, match=r"shape \(3, 3\)"):
+        magbot.command_movers(np.zeros((1, 3)))
+    with pytest.raises(ValueError, match="carries MagBot 0"):
+        sim.movers[1].command(np.zeros(3))
+    # Too high: the platform height is clipped at its top; off the tiles: shortened to the tiles' edge.
+    report = magbot.command_gripper(np.array([0.48, 0.36, 0.50, 0.0, 0.0, 0.0, 0.01]))
+    top = GEOMETRY.z_p_max + GEOMETRY.n + 0.001
+    assert magbot.gripper_target()[2] == pytest.approx(top, abs=1e-9)
+    assert report.projection == pytest.approx(0.50 - top, abs=1e-6) and not report.refused
+    report = magbot.command_gripper(np.array([0.05, 0.36, top, 0.0, 0.0, 0.0, 0.01]))
+    target, size = magbot.gripper_target(), MOVER.mover_size_m + 2 * sim.workspace_margin_m
+    assert check_workspace(target, False, sim.scene.layout, mover_size_m=size) == 0 and 0.05 < target[0] < 0.48
+    beyond = target - [0.001, 0, 0, 0, 0, 0, 0]  # stopped at the edge, margin kept
+    assert check_workspace(beyond, False, sim.scene.layout, mover_size_m=size) != 0
+    magbot.command_gripper(before)
     with pytest.raises(ValueError, match="n_periods must be a non-negative integer"):
         sim.step(2.5)
     sim.step(5)
-    np.testing.assert_allclose(sim.gripper_setpoint(), before)
+    np.testing.assert_allclose(sim.magbots[0].gripper_setpoint(), before)
     with pytest.raises(ValueError, match="multiple of the 0.001 s physics step"):
         Simulation(control_period_s=0.0405)
     with pytest.raises(ValueError, match="MotionLimits.speed_m_s must be a positive"):

@@ -15,8 +15,9 @@
     <default class="magbot">
       <joint armature="0.0001" damping="0.002"/>
       <equality solref="0.002 1" solimp="0.99 0.999 0.001"/>
-      <!-- contype 4 = MagBot parts; conaffinity: tiles (1) and objects (16); never movers or itself. -->
-      <geom contype="4" conaffinity="17" rgba="0.85 0.85 0.8 1"/>
+      <!-- contype 4 = MagBot parts; conaffinity: tiles (1), movers (2), MagBot parts (4), objects (16). The scene
+           builder excludes a MagBot's own parts and movers from its contacts by explicit body pairs. -->
+      <geom contype="4" conaffinity="23" rgba="0.85 0.85 0.8 1"/>
       <default class="visual">
         <geom contype="0" conaffinity="0" mass="0" group="2"/>
       </default>
@@ -24,8 +25,8 @@
         <geom type="capsule" size="0.007" rgba="0.9 0.45 0.1 1"/>
       </default>
       <default class="pad">
-        <!-- contype 8 = finger pads; conaffinity: tiles (1) and objects (16). -->
-        <geom type="box" contype="8" conaffinity="17" condim="4" friction="1.2 0.02 0.002" solref="0.004 1"
+        <!-- contype 8 = finger pads; conaffinity: tiles (1), movers (2), MagBot parts (4), pads (8), objects (16). -->
+        <geom type="box" contype="8" conaffinity="31" condim="4" friction="1.2 0.02 0.002" solref="0.004 1"
               solimp="0.95 0.99 0.0005" rgba="0.15 0.15 0.15 1"/>
       </default>
     </default>

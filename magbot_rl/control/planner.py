@@ -1,14 +1,16 @@
 """Set-point generator between commanded targets and the movers' position controllers.
 
 Every control period it moves each channel's set-point towards its target and returns the set-points of every
-physics step of the period. A channel is either a MagBot's gripper pose, in platform coordinates
-``(x, y, z_p, alpha, beta, gamma, f)`` and routed through the IK, or one mover's own ``(x, y, gamma)``. The
+physics step of the period. A channel is either a MagBot's gripper pose, in linkage coordinates
+``(x, y, theta, alpha, beta, gamma, f)`` and routed through the IK (theta: linkage k3's angle, smooth through
+both modes), or one mover's own ``(x, y, gamma)``. The
 channel's speed is chosen so that every mover it drives keeps within :class:`MotionLimits`: mover velocities
 come from finite-difference Jacobians of the channel's map to the movers, and the bend of that map (rotations
 move movers on arcs) caps the speed by the centripetal acceleration it causes.
 
 The planner is compiled with numba: it evaluates the map some 60 times per period per channel, and NumPy's
-per-call overhead would cost more than the physics it drives. Its IK is :func:`magbot_rl.model.kinematics.ik_point`.
+per-call overhead would cost more than the physics it drives. Its IK is
+:func:`magbot_rl.model.kinematics.ik_linkage_point`.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import numba
 import numpy as np
 
 from magbot_rl.model.constants import GEOMETRY, MagBotGeometry
-from magbot_rl.model.kinematics import ik_constants, ik_point
+from magbot_rl.model.kinematics import ik_constants, ik_linkage_point
 
 _PROBE = 1e-6  # finite-difference step of the Jacobians, in channel coordinates
 _BEND_PROBE = 1e-4  # step of the second difference along the direction of motion
@@ -58,19 +60,24 @@ class ChannelKind(enum.IntEnum):
 
 
 @numba.njit(cache=True)
-def _map_point(kind: int, q: np.ndarray, sign: float, constants: np.ndarray, out: np.ndarray) -> None:
-    """Mover set-points ``out`` (M, 3) of one channel at coordinates ``q``; ``sign`` -1 for single-track."""
+def _map_point(kind: int, q: np.ndarray, constants: np.ndarray, out: np.ndarray) -> None:
+    """Mover set-points ``out`` (M, 3) of one channel at coordinates ``q``.
+
+    A MagBot channel has a fourth row that stands for the platform: (0, z_p, 0). Its height changes fastest
+    where linkage k3 leans most (a mode switch from the lowest pose), and the movers must carry it, so its speed
+    and acceleration are held to the movers' limits too."""
     if kind == 0:
         out[0, 0], out[0, 1], out[0, 2] = q[0], q[1], q[2]
     else:
-        ik_point(q, sign, constants, out)
+        ik_linkage_point(q, constants, out)
+        if out.shape[0] > 3:
+            out[3, 0], out[3, 1], out[3, 2] = 0.0, constants[1] + constants[2] * math.cos(q[2]), 0.0
 
 
 @numba.njit(cache=True)
-def _local_map(kind, q, v, sign, constants, jacobian, work):
+def _local_map(kind, q, v, constants, jacobian, work):
     """Central-difference Jacobian ``jacobian`` (M, 3, D) at ``q`` and the bend along ``v``: the largest planar
-    second derivative of a mover (m per unit^2). At the clipped top height the central difference is half the
-    one-sided one, which still grows like the true slope near that singular edge (linkage k3 vertical)."""
+    second derivative of a mover (m per unit^2)."""
     n_coords, n_movers = q.shape[0], jacobian.shape[0]
     probe = work[3, 0, :n_coords]
     plus, minus, centre = work[0], work[1], work[2]
@@ -78,9 +85,9 @@ def _local_map(kind, q, v, sign, constants, jacobian, work):
         probe[d] = q[d]
     for d in range(n_coords):
         probe[d] = q[d] + _PROBE
-        _map_point(kind, probe, sign, constants, plus)
+        _map_point(kind, probe, constants, plus)
         probe[d] = q[d] - _PROBE
-        _map_point(kind, probe, sign, constants, minus)
+        _map_point(kind, probe, constants, minus)
         probe[d] = q[d]
         for m in range(n_movers):
             for k in range(3):
@@ -93,11 +100,11 @@ def _local_map(kind, q, v, sign, constants, jacobian, work):
     step = _BEND_PROBE / math.sqrt(speed)
     for d in range(n_coords):
         probe[d] = q[d] + v[d] * step
-    _map_point(kind, probe, sign, constants, plus)
+    _map_point(kind, probe, constants, plus)
     for d in range(n_coords):
         probe[d] = q[d] - v[d] * step
-    _map_point(kind, probe, sign, constants, minus)
-    _map_point(kind, q, sign, constants, centre)
+    _map_point(kind, probe, constants, minus)
+    _map_point(kind, q, constants, centre)
     bend = 0.0
     for m in range(n_movers):
         bx = plus[m, 0] + minus[m, 0] - 2.0 * centre[m, 0]
@@ -121,22 +128,22 @@ def _largest_rates(jacobian, direction):
 
 
 @numba.njit(cache=True)
-def _integrate(kind, q, v, v_next, sign, constants, period_s, lower, upper, q_sub, movers):
+def _integrate(kind, q, v, v_next, constants, period_s, lower, upper, q_sub, movers):
     """Set-points at the end of every step under constant acceleration, kept within the bounds, and their
     movers (start included)."""
     n_substeps = q_sub.shape[0]
-    _map_point(kind, q, sign, constants, movers[0])
+    _map_point(kind, q, constants, movers[0])
     for step in range(n_substeps):
         t = (step + 1) * period_s / n_substeps
         half_t_squared = t * t / (2.0 * period_s)
         for d in range(q.shape[0]):
             value = q[d] + v[d] * t + (v_next[d] - v[d]) * half_t_squared
             q_sub[step, d] = min(max(value, lower[d]), upper[d])
-        _map_point(kind, q_sub[step], sign, constants, movers[step + 1])
+        _map_point(kind, q_sub[step], constants, movers[step + 1])
 
 
 @numba.njit(cache=True)
-def _plan_kernel(kind, q, v, target, signs, constants, limits, period_s, lower, upper, jacobians, bends,
+def _plan_kernel(kind, q, v, target, constants, limits, period_s, lower, upper, jacobians, bends,
                  q_sub, v_next, movers):  # fmt: skip
     """Compiled body of :func:`plan_period`; updates ``jacobians`` and ``bends`` to the end of the period."""
     speed_limit, accel_limit, yaw_rate_limit, yaw_accel_limit = limits[0], limits[1], limits[2], limits[3]
@@ -153,6 +160,8 @@ def _plan_kernel(kind, q, v, target, signs, constants, limits, period_s, lower, 
         for d in range(n_coords):
             direction[d] = (target[c, d] - q[c, d]) / distance if distance > 0.0 else 0.0
             closing += v[c, d] * direction[d]
+        if speed_now == 0.0 and distance > 0.0:  # from rest the bend that matters is the one towards the target
+            bends[c] = _local_map(kind, q[c], direction, constants, jacobian, work)
         planar, yaw = _largest_rates(jacobian, direction)  # mover motion per unit of channel distance
         # Top speed: the mover speed limits, and the bend of the map, whose centripetal acceleration
         # bend * s^2 may take only a share of the acceleration limit.
@@ -172,19 +181,28 @@ def _plan_kernel(kind, q, v, target, signs, constants, limits, period_s, lower, 
         excess = max(planar_dv / (tangential * period_s), yaw_dv / (yaw_accel_limit * period_s), 1.0)
         for d in range(n_coords):
             v_next[c, d] = v[c, d] + change[d] / excess
-        for attempt in range(2):
-            _integrate(
-                kind, q[c], v[c], v_next[c], signs[c], constants, period_s, lower, upper, q_sub[:, c], movers[:, c]
-            )
-            bends[c] = _local_map(kind, q_sub[-1, c], v_next[c], signs[c], constants, jacobian, work)
-            # The limits above hold for the map at the start; it bends within a period, so check the end
-            # speed with the map at the end and, where it is too high, slow the period down once more.
+        for attempt in range(3):
+            _integrate(kind, q[c], v[c], v_next[c], constants, period_s, lower, upper, q_sub[:, c], movers[:, c])
+            bends[c] = _local_map(kind, q_sub[-1, c], v_next[c], constants, jacobian, work)
+            # The limits above hold for the map at the start; it bends within a period, so check the end speed
+            # and, when speeding up, the end acceleration (rate change plus centripetal part) with the map at the
+            # end, and where either is too high, slow the period down.
             planar_end, yaw_end = _largest_rates(jacobian, v_next[c])
             overspeed = max(planar_end / speed_limit, yaw_end / yaw_rate_limit)
-            if overspeed <= 1.0 or attempt == 1:
-                break
+            speed_next = 0.0
             for d in range(n_coords):
-                v_next[c, d] /= overspeed
+                change[d] = v_next[c, d] - v[c, d]
+                speed_next += v_next[c, d] ** 2
+            planar_dv, yaw_dv = _largest_rates(jacobian, change)
+            accel_end = planar_dv / period_s + bends[c] * speed_next
+            overaccel = max(accel_end / accel_limit, yaw_dv / (yaw_accel_limit * period_s))
+            speeding_up = speed_next > speed_now * speed_now
+            if (overspeed <= 1.0 and (overaccel <= 1.0 or not speeding_up)) or attempt == 2:
+                break
+            scale = max(overspeed, 1.0)
+            shrink = overaccel * 1.02 if speeding_up and overaccel > 1.0 else 1.0
+            for d in range(n_coords):
+                v_next[c, d] = (v[c, d] + change[d] / shrink) / scale
         for d in range(n_coords):  # a set-point resting on a bound stops there
             end = q_sub[-1, c, d]
             if (end <= lower[d] and v_next[c, d] < 0.0) or (end >= upper[d] and v_next[c, d] > 0.0):
@@ -199,7 +217,6 @@ class Channels:
     q: np.ndarray  # (C, D) set-points
     v: np.ndarray  # (C, D) their rates (units/s)
     target: np.ndarray  # (C, D) goals
-    single_track: np.ndarray  # (C,) bool, MAGBOT channels only
     lower: np.ndarray  # (D,) bounds of the coordinates, never crossed
     upper: np.ndarray  # (D,)
     constants: np.ndarray = field(default_factory=ik_constants)  # IK geometry numbers
@@ -208,11 +225,11 @@ class Channels:
 
     @property
     def n_movers(self) -> int:
-        """Movers per channel."""
-        return 3 if self.kind == ChannelKind.MAGBOT else 1
+        """Rows of the channel's map: movers, and for a MagBot the platform's height as a fourth."""
+        return 4 if self.kind == ChannelKind.MAGBOT else 1
 
     def invalidate(self) -> None:
-        """Forget the carried linearisation after q, v or the modes changed from outside."""
+        """Forget the carried linearisation after q or v changed from outside."""
         self.jacobians = self.bends = None
 
 
@@ -222,37 +239,34 @@ def plan_period(
     """Advance all channels by one control period; updates ``channels.q`` and ``channels.v`` in place.
 
     Returns the set-points at the end of each physics step ``(n_substeps, C, D)`` and the mover set-points at
-    the start and after each step ``(n_substeps + 1, C, M, 3)``. Within a period the coordinates move with
+    the start and after each step ``(n_substeps + 1, C, M, 3)`` (M = 3 movers per MagBot, 1 per mover). Within a period the coordinates move with
     constant acceleration.
     """
     c, n_coords, m = channels.q.shape[0], channels.q.shape[1], channels.n_movers
     constants = channels.constants
-    signs = 1.0 - 2.0 * channels.single_track  # -1 single-track
     if channels.jacobians is None:
         channels.jacobians, channels.bends = np.empty((c, m, 3, n_coords)), np.empty(c)
         work = np.empty((4, max(m, 3), max(n_coords, 3)))
         for i in range(c):
             channels.bends[i] = _local_map(
-                int(channels.kind), channels.q[i], channels.v[i], signs[i], constants, channels.jacobians[i], work
+                int(channels.kind), channels.q[i], channels.v[i], constants, channels.jacobians[i], work
             )
     q_sub = np.empty((n_substeps, c, n_coords))
     movers = np.empty((n_substeps + 1, c, m, 3))
     v_next = np.empty_like(channels.v)
     _plan_kernel(
-        int(channels.kind), channels.q, channels.v, channels.target, signs, constants, limits.array,
+        int(channels.kind), channels.q, channels.v, channels.target, constants, limits.array,
         period_s, channels.lower, channels.upper, channels.jacobians, channels.bends, q_sub, v_next, movers,
     )  # fmt: skip
     channels.q, channels.v = q_sub[-1].copy(), v_next
-    return q_sub, movers
+    return q_sub, movers[:, :, :3]
 
 
-def map_points(kind: ChannelKind, coords: np.ndarray, single_track: np.ndarray | bool = False,
-               geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:  # fmt: skip
+def map_points(kind: ChannelKind, coords: np.ndarray, geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:
     """The compiled channel map on a batch ``(N, D) -> (N, M, 3)`` (for tests and diagnostics)."""
     coords = np.ascontiguousarray(coords, dtype=float)
-    signs = np.broadcast_to(np.where(single_track, -1.0, 1.0), coords.shape[:1])
-    out = np.empty((len(coords), 3 if kind == ChannelKind.MAGBOT else 1, 3))
+    out = np.empty((len(coords), 3 if kind == ChannelKind.MAGBOT else 1, 3))  # the movers only
     constants = ik_constants(geometry)
     for i in range(len(coords)):
-        _map_point(int(kind), coords[i], float(signs[i]), constants, out[i])
+        _map_point(int(kind), coords[i], constants, out[i])
     return out

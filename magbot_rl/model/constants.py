@@ -32,8 +32,11 @@ class MagBotGeometry:
     finger_opening_max_m: float = 0.017  # largest distance between the finger pads
     alpha_min_rad: float = -3.141592653589793  # gripper pointing down
     alpha_max_rad: float = 0.0  # gripper pointing up
-    finger_tip_length_m: float = 0.009  # how far the pads reach past the gripper point along the approach axis
-    tile_clearance_m: float = 0.002  # smallest allowed gap between finger tips and the tile surface
+    # The finger pads (magbot.xml): boxes from the finger opening outwards, centred on the gripper point.
+    pad_thickness_m: float = 0.003  # along the finger axis, outwards from the opening
+    pad_half_width_m: float = 0.008  # across the fingers
+    pad_half_length_m: float = 0.009  # along the approach axis, either side of the gripper point
+    tile_clearance_m: float = 0.002  # smallest allowed gap between the pads and the tile surface
 
     @functools.cached_property
     def yaw_matrix(self) -> np.ndarray:
@@ -47,6 +50,11 @@ class MagBotGeometry:
         """Lowest platform height (m): single-track mover 3 right below the platform (d3 = 0)."""
         offset = self.y_b3 + self.y_t3
         return self.z_b3 + self.z_t3 + (self.k3**2 - offset**2) ** 0.5
+
+    @property
+    def theta_max_rad(self) -> float:
+        """Largest angle of linkage k3 from the vertical (rad), at the lowest platform height in either mode."""
+        return math.asin((self.y_b3 + self.y_t3) / self.k3)
 
     @property
     def z_p_max(self) -> float:

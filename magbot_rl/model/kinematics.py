@@ -71,26 +71,30 @@ def mover_distances(
 
 @functools.lru_cache(maxsize=4)
 def ik_constants(geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:
-    """``(11,)`` geometry numbers the compiled IK uses."""
+    """``(10,)`` geometry numbers the compiled IK uses."""
     g = geometry
     constants = np.array(
-        [g.z_b12 + g.z_t12, g.z_b3 + g.z_t3, g.z_p_max, g.k12**2, g.k3**2, g.x_b12 + g.x_t12, g.y_b3 + g.y_t3,
-         g.n, g.s1, g.s2, g.s3_rad_per_m]
+        [g.z_b12 + g.z_t12, g.z_b3 + g.z_t3, g.k3, g.k12**2, g.x_b12 + g.x_t12, g.y_b3 + g.y_t3, g.n, g.s1, g.s2,
+         g.s3_rad_per_m]
     )  # fmt: skip
     return constants  # shared: never write to it
 
 
 @numba.njit(cache=True)
-def ik_point(q: np.ndarray, sign: float, constants: np.ndarray, out: np.ndarray) -> None:
-    """Mover set-points ``out`` (3, 3) of platform coordinates ``q`` (7,); ``sign`` -1 for single-track.
+def ik_linkage_point(q: np.ndarray, constants: np.ndarray, out: np.ndarray) -> None:
+    """Mover set-points ``out`` (3, 3) of linkage coordinates ``q`` (7,): (x, y, theta, alpha, beta, gamma, f).
 
-    The SPEC §4 IK, extended smoothly past the workspace edges where it can be (reach -n sin(alpha), which is
-    n |sin(alpha)| on [-pi, 0]; z_p clipped only at the top) so that differences at an edge see the true slope.
+    theta is the angle of linkage k3 from the vertical (rad), positive towards mover 3 in default mode: the
+    platform height is z_p = z_b3 + z_t3 + k3 cos(theta) and mover 3's offset d3 = y_b3 + y_t3 + k3 sin(theta),
+    so the SPEC §4 IK with sign = sign(theta). Unlike z_p this coordinate is smooth through the top height,
+    where the two modes meet: a mode switch is a straight move of theta through 0. The reach -n sin(alpha) is
+    n |sin(alpha)| on [-pi, 0] and extends smoothly past alpha = 0.
     """
-    c12, c3, zp_max, k12_sq, k3_sq, offset12, offset3, n, s1, s2, s3 = constants
-    x, y, z_p, alpha, beta, gamma, f = q[0], q[1], min(q[2], zp_max), q[3], q[4], q[5], q[6]
+    c12, c3, k3, k12_sq, offset12, offset3, n, s1, s2, s3 = constants[:10]
+    x, y, theta, alpha, beta, gamma, f = q[0], q[1], q[2], q[3], q[4], q[5], q[6]
+    z_p = c3 + k3 * math.cos(theta)
     half12 = math.sqrt(max(k12_sq - (z_p - c12) ** 2, 0.0)) + offset12
-    d3 = offset3 + sign * math.sqrt(max(k3_sq - (z_p - c3) ** 2, 0.0))
+    d3 = offset3 + k3 * math.sin(theta)
     reach = -n * math.sin(alpha)
     cos, sin = math.cos(gamma), math.sin(gamma)
     # Mover k sits at the platform + along_k (cos, sin) + out_k (sin, -cos); the gripper is `reach` further out.
@@ -101,9 +105,25 @@ def ik_point(q: np.ndarray, sign: float, constants: np.ndarray, out: np.ndarray)
 
 
 @numba.njit(cache=True)
-def _ik_kernel(coords, signs, constants, out):
+def linkage_angle(z_p: float, sign: float, constants: np.ndarray) -> float:
+    """theta (rad) of platform height ``z_p`` (m) in the mode of ``sign`` (-1 single-track); clipped at the top."""
+    c3, k3 = constants[1], constants[2]
+    return sign * math.acos(min(max((z_p - c3) / k3, -1.0), 1.0))
+
+
+@numba.njit(cache=True)
+def ik_point(q: np.ndarray, sign: float, constants: np.ndarray, out: np.ndarray) -> None:
+    """Mover set-points ``out`` (3, 3) of platform coordinates ``q`` (7,) (z replaced by z_p), ``sign`` -1 for
+    single-track: :func:`ik_linkage_point` at theta of z_p (the height clipped at the top)."""
+    linkage = q.copy()
+    linkage[2] = linkage_angle(q[2], sign, constants)
+    ik_linkage_point(linkage, constants, out)
+
+
+@numba.njit(cache=True)
+def _ik_kernel(coords, constants, out):
     for i in range(coords.shape[0]):
-        ik_point(coords[i], signs[i], constants, out[i])
+        ik_linkage_point(coords[i], constants, out[i])
 
 
 def _batch(values: np.ndarray, single_track: np.ndarray | bool) -> tuple[np.ndarray, np.ndarray]:
@@ -115,42 +135,48 @@ def _batch(values: np.ndarray, single_track: np.ndarray | bool) -> tuple[np.ndar
     return flat, np.ascontiguousarray(signs, dtype=float)
 
 
-def to_platform_coordinates(
-    pose: np.ndarray, z_m: float = MOVER.z_m, geometry: MagBotGeometry = GEOMETRY
+def to_linkage_coordinates(
+    pose: np.ndarray,
+    single_track: np.ndarray | bool = False,
+    z_m: float = MOVER.z_m,
+    geometry: MagBotGeometry = GEOMETRY,
 ) -> np.ndarray:
-    """Gripper poses with z replaced by the platform height z_p: ``(..., 7) -> (..., 7)``.
+    """Gripper poses with z replaced by the linkage angle theta (see :func:`ik_linkage_point`): ``(..., 7)``.
 
-    The set-point generator interpolates in these coordinates: z_p's range is an interval, so a straight line
-    between two valid poses keeps the platform height valid (z itself would not, through cos(alpha)).
+    The set-point generator interpolates in these coordinates: theta's range [-theta_max, theta_max] is an
+    interval that holds both modes (single-track below 0), a straight line between two valid poses keeps the
+    platform height valid, and the map to the movers is smooth through the top height where the modes meet.
+    Heights are clipped into [z_p_min, z_p_max].
     """
+    pose = np.asarray(pose, dtype=float)
     coords = np.array(pose, dtype=float)
-    coords[..., 2] = platform_height(pose, z_m, geometry)
+    z_p = np.clip(platform_height(pose, z_m, geometry), geometry.z_p_min, geometry.z_p_max)
+    sign = np.where(single_track, -1.0, 1.0)
+    coords[..., 2] = sign * np.arccos(np.clip((z_p - geometry.z_b3 - geometry.z_t3) / geometry.k3, -1.0, 1.0))
     return coords
 
 
-def from_platform_coordinates(
+def from_linkage_coordinates(
     coords: np.ndarray, z_m: float = MOVER.z_m, geometry: MagBotGeometry = GEOMETRY
-) -> np.ndarray:
-    """Inverse of :func:`to_platform_coordinates`: ``(..., 7) -> (..., 7)``."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of :func:`to_linkage_coordinates`: ``(..., 7) -> (..., 7)`` poses and ``(...)`` single-track flags
+    (theta < 0; at theta = 0 both modes meet and the flag is False)."""
+    coords = np.asarray(coords, dtype=float)
     pose = np.array(coords, dtype=float)
-    pose[..., 2] = coords[..., 2] + geometry.n * np.cos(coords[..., 3]) + z_m
-    return pose
+    z_p = geometry.z_b3 + geometry.z_t3 + geometry.k3 * np.cos(coords[..., 2])
+    pose[..., 2] = z_p + geometry.n * np.cos(coords[..., 3]) + z_m
+    return pose, coords[..., 2] < 0.0
 
 
-def movers_from_platform_coordinates(
-    coords: np.ndarray,
-    z_m: float = MOVER.z_m,
-    single_track: np.ndarray | bool = False,
-    geometry: MagBotGeometry = GEOMETRY,
-) -> np.ndarray:
-    """IK from platform coordinates without input checks: ``(..., 7) -> (..., 3, 3)`` (see :func:`ik_point`).
+def movers_from_linkage_coordinates(coords: np.ndarray, geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:
+    """IK from linkage coordinates without input checks: ``(..., 7) -> (..., 3, 3)`` (see :func:`ik_linkage_point`).
 
     Equal to :func:`inverse_kinematics` on the workspace and extended smoothly past its edges.
     """
     coords = np.asarray(coords, dtype=float)
-    flat, signs = _batch(coords, single_track)
+    flat = np.ascontiguousarray(coords).reshape(-1, 7)
     out = np.empty((len(flat), 3, 3))
-    _ik_kernel(flat, signs, ik_constants(geometry), out)
+    _ik_kernel(flat, ik_constants(geometry), out)
     return out.reshape(coords.shape[:-1] + (3, 3))
 
 
@@ -176,9 +202,7 @@ def inverse_kinematics(
             f"z_p = z - n*cos(alpha) - z_m = {np.round(heights, 5).tolist()} m, allowed "
             f"[{geometry.z_p_min:.5f}, {geometry.z_p_max:.5f}] m"
         )
-    coords = pose.copy()
-    coords[..., 2] = z_p
-    return movers_from_platform_coordinates(coords, z_m, single_track, geometry)
+    return movers_from_linkage_coordinates(to_linkage_coordinates(pose, single_track, z_m, geometry), geometry)
 
 
 def forward_kinematics(
@@ -219,7 +243,7 @@ def forward_kinematics(
 def _fk_kernel(movers, gamma_ref, z_m, constants, limits, pose, single_track, valid):
     """Forward kinematics of ``(N, 3, 3)`` mover commands into ``pose`` (N, 7), ``single_track`` and ``valid``
     (N,) (False: a mover 1-2 distance the linkage cannot take)."""
-    c12, _, _, k12_sq, _, offset12, offset3, n, s1, s2, s3 = constants
+    c12, _, _, k12_sq, offset12, offset3, n, s1, s2, s3 = constants
     zp_min, zp_max, height_tol = limits[0], limits[1], limits[2]
     for i in range(movers.shape[0]):
         m = movers[i]
@@ -256,7 +280,7 @@ class Limit(enum.IntFlag):
     PLATFORM_HEIGHT = 1  # z_p outside [z_p_min, z_p_max]
     ALPHA = 2  # alpha outside [-pi, 0]
     FINGER_OPENING = 4  # f outside [0, 0.017] m
-    GRIPPER_TOO_LOW = 8  # finger tips closer to the tiles than the clearance allows
+    GRIPPER_TOO_LOW = 8  # finger pads closer to the tiles than the clearance allows
     MOVER_OVERLAP = 16  # two movers of the MagBot overlap
     OFF_TILES = 32  # a mover footprint leaves the tile layout
 
@@ -268,17 +292,34 @@ _HEIGHT, _ALPHA, _OPENING, _TOO_LOW, _OVERLAP, _OFF_TILES = (
 )
 
 
-def lowest_safe_gripper_height(
-    z_p: np.ndarray, z_m: float = MOVER.z_m, geometry: MagBotGeometry = GEOMETRY
-) -> np.ndarray:
-    """Lowest gripper height z (m) for platform height z_p (m) at which the finger tips clear the tiles.
+@numba.njit(cache=True)
+def pads_lowest_z(z: float, alpha: float, beta: float, f: float, pad: np.ndarray) -> float:
+    """Height (m) of the lowest corner of the two finger pads for gripper height ``z``, ``alpha``, ``beta`` and
+    opening ``f``; ``pad`` = (thickness, half width, half length). The pads span +-(f/2 .. f/2 + thickness)
+    along the finger axis R e_x, +-half width along R e_y and +-half length along the approach axis R e_z, whose
+    z components are sin(alpha) sin(beta), sin(alpha) cos(beta) and cos(alpha) (R = Rz Rx(alpha) Rz(beta))."""
+    sin_alpha = abs(math.sin(alpha))
+    return z - (
+        sin_alpha * abs(math.sin(beta)) * (0.5 * f + pad[0])
+        + sin_alpha * abs(math.cos(beta)) * pad[1]
+        + abs(math.cos(alpha)) * pad[2]
+    )
 
-    The tips sit ``finger_tip_length_m`` past the gripper point along the approach axis, whose z component
-    cos(alpha) = (z - z_p - z_m) / n is fixed by z and z_p; solving tip height = clearance for z gives this.
-    """
-    g = geometry
-    ratio = g.finger_tip_length_m / g.n
-    return (g.tile_clearance_m + ratio * (np.asarray(z_p, dtype=float) + z_m)) / (1.0 + ratio)
+
+def lowest_pad_height(pose: np.ndarray, geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:
+    """Height (m) of the lowest point of the finger pads for gripper poses ``(..., 7) -> (...)``; the workspace
+    keeps it at least ``tile_clearance_m`` above the tiles."""
+    pose = np.asarray(pose, dtype=float)
+    flat = np.ascontiguousarray(pose).reshape(-1, 7)
+    pad = pad_dimensions(geometry)
+    out = np.array([pads_lowest_z(p[2], p[3], p[4], p[6], pad) for p in flat])
+    return out.reshape(pose.shape[:-1])
+
+
+@functools.lru_cache(maxsize=4)
+def pad_dimensions(geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:
+    """``(3,)`` pad thickness, half width, half length (m), as :func:`pads_lowest_z` takes them."""
+    return np.array([geometry.pad_thickness_m, geometry.pad_half_width_m, geometry.pad_half_length_m])
 
 
 def check_workspace(
@@ -301,27 +342,6 @@ def check_workspace(
     return flags.reshape(pose.shape[:-1])
 
 
-def reachable_fraction(
-    start: np.ndarray,
-    end: np.ndarray,
-    single_track: bool = False,
-    layout: TileLayout | None = None,
-    z_m: float = MOVER.z_m,
-    geometry: MagBotGeometry = GEOMETRY,
-    mover_size_m: float = MOVER.mover_size_m,
-    bisections: int = 8,
-) -> tuple[float, bool]:
-    """How far along the segment from pose ``start`` to pose ``end`` (both ``(7,)``) the workspace reaches.
-
-    Returns ``t`` in [0, 1] (1: ``end`` passes :func:`check_workspace`; else the last passing point found by
-    ``bisections`` halvings, 0 if none) and whether any point found passes (``t > 0`` or ``start`` itself).
-    """
-    start = np.ascontiguousarray(require_finite(start, "start", POSE_FIELDS).reshape(7))
-    end = np.ascontiguousarray(require_finite(end, "end", POSE_FIELDS).reshape(7))
-    sign = -1.0 if single_track else 1.0
-    return _segment_kernel(start, end, sign, z_m, *_workspace_arguments(layout, geometry, mover_size_m), bisections)
-
-
 def _workspace_arguments(layout: TileLayout | None, geometry: MagBotGeometry, mover_size_m: float) -> tuple:
     """Geometry, limits, half mover size, tile extent (negative: no tile check) and holes for the kernels."""
     if layout is None:
@@ -336,18 +356,18 @@ _NO_TILES = np.full(3, -1.0)
 
 @functools.lru_cache(maxsize=4)
 def _workspace_constants(g: MagBotGeometry) -> np.ndarray:
-    """``(9,)`` z_p range, height tolerance, alpha range, largest opening, tolerance, tip length / n, clearance."""
+    """``(11,)`` z_p range, height tolerance, alpha range, largest opening, tolerance, clearance, pad dimensions."""
     return np.array(
         [g.z_p_min, g.z_p_max, HEIGHT_TOLERANCE_M, g.alpha_min_rad, g.alpha_max_rad, g.finger_opening_max_m,
-         _TOLERANCE, g.finger_tip_length_m / g.n, g.tile_clearance_m]
+         _TOLERANCE, g.tile_clearance_m, g.pad_thickness_m, g.pad_half_width_m, g.pad_half_length_m]
     )  # fmt: skip
 
 
 @numba.njit(cache=True)
 def _pose_flags(pose, sign, z_m, constants, limits, half, extent, holes, q, movers) -> int:
     """:class:`Limit` flags of one pose ``(7,)``; ``q`` (7,) and ``movers`` (3, 3) are scratch space."""
-    zp_min, zp_max, height_tol, alpha_min, alpha_max, f_max, tol, tip_ratio, clearance = limits
-    n, (tile_half, size_x, size_y) = constants[7], extent
+    zp_min, zp_max, height_tol, alpha_min, alpha_max, f_max, tol, clearance = limits[:8]
+    n, (tile_half, size_x, size_y) = constants[6], extent
     z_p = pose[2] - n * math.cos(pose[3]) - z_m
     flags = 0
     if z_p < zp_min - height_tol or z_p > zp_max + height_tol:
@@ -356,8 +376,8 @@ def _pose_flags(pose, sign, z_m, constants, limits, half, extent, holes, q, move
         flags |= _ALPHA
     if pose[6] < -tol or pose[6] > f_max + tol:
         flags |= _OPENING
-    if pose[2] - (clearance + tip_ratio * (z_p + z_m)) / (1.0 + tip_ratio) < -tol:
-        flags |= _TOO_LOW  # see lowest_safe_gripper_height
+    if pads_lowest_z(pose[2], pose[3], pose[4], pose[6], limits[8:]) < clearance - tol:
+        flags |= _TOO_LOW
     # Mover checks at the platform height clipped into range: where the movers of such a pose would go.
     q[:] = pose
     q[2] = min(max(z_p, zp_min), zp_max)
@@ -380,23 +400,6 @@ def _workspace_kernel(poses, signs, z_m, constants, limits, half, extent, holes,
     q, movers = np.empty(7), np.empty((3, 3))
     for i in range(poses.shape[0]):
         out[i] = _pose_flags(poses[i], signs[i], z_m, constants, limits, half, extent, holes, q, movers)
-
-
-@numba.njit(cache=True)
-def _segment_kernel(start, end, sign, z_m, constants, limits, half, extent, holes, bisections):
-    q, movers, point = np.empty(7), np.empty((3, 3)), np.empty(7)
-    if _pose_flags(end, sign, z_m, constants, limits, half, extent, holes, q, movers) == 0:
-        return 1.0, True
-    good, bad = 0.0, 1.0
-    for _ in range(bisections):
-        middle = 0.5 * (good + bad)
-        for d in range(7):
-            point[d] = start[d] + middle * (end[d] - start[d])
-        if _pose_flags(point, sign, z_m, constants, limits, half, extent, holes, q, movers):
-            bad = middle
-        else:
-            good = middle
-    return good, good > 0.0 or _pose_flags(start, sign, z_m, constants, limits, half, extent, holes, q, movers) == 0
 
 
 def describe_limits(flags: int) -> list[str]:

@@ -101,6 +101,28 @@ def footprint_clear(x, y, yaw, half, tile_half, size_x, size_y, holes) -> bool:
 
 
 @numba.njit(cache=True)
+def clear_of_boxes(x, y, yaw, half, boxes) -> bool:
+    """Whether a square footprint (centre x, y, yaw, half edge ``half``) overlaps none of the axis-aligned
+    rectangles ``boxes`` (B, 4) of centre x, y and half sizes (static obstacles standing on the tiles);
+    separating-axis test, touching counts as clear. Compiled, for use inside other kernels."""
+    slack = 1e-9
+    cos, sin = math.cos(yaw), math.sin(yaw)
+    reach = half * (abs(cos) + abs(sin))  # half extent of the rotated square along x and y
+    for b in range(boxes.shape[0]):
+        dx, dy, hx, hy = x - boxes[b, 0], y - boxes[b, 1], boxes[b, 2], boxes[b, 3]
+        box_reach_u = half + hx * abs(cos) + hy * abs(sin)  # along the mover's own axes
+        box_reach_v = half + hx * abs(sin) + hy * abs(cos)
+        if not (
+            abs(dx) >= hx + reach - slack
+            or abs(dy) >= hy + reach - slack
+            or abs(dx * cos + dy * sin) >= box_reach_u - slack
+            or abs(dy * cos - dx * sin) >= box_reach_v - slack
+        ):
+            return False
+    return True
+
+
+@numba.njit(cache=True)
 def _footprints_kernel(poses, half, tile_half, size_x, size_y, holes, out):
     for i in range(poses.shape[0]):
         out[i] = footprint_clear(poses[i, 0], poses[i, 1], poses[i, 2], half, tile_half, size_x, size_y, holes)

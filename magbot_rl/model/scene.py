@@ -7,6 +7,7 @@ the compiled model: ``tile{i}_{j}/``, ``mover{k}/`` (MagBot b owns movers 3b..3b
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -146,11 +147,6 @@ def _look_at_quat(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
     return quat
 
 
-def mover_pairs(config: SceneConfig) -> list[tuple[int, int]]:
-    """Every pair of movers (a < b), each watched by a contact sensor."""
-    return [(a, b) for a in range(config.n_movers) for b in range(a + 1, config.n_movers)]
-
-
 def object_names(config: SceneConfig) -> list[str]:
     """Names of the scene's objects, ``cube0``, ..., ``pedestal0``, ...; each is the prefix of its body."""
     return [f"cube{c}" for c in range(len(config.cubes))] + [f"pedestal{p}" for p in range(len(config.pedestals))]
@@ -161,14 +157,21 @@ def object_body(name: str) -> str:
     return f"{name}/{name.rstrip('0123456789')}"
 
 
-def mover_contact_sensor(a: int, b: int) -> str:
-    """Name of the sensor counting contacts between movers a and b."""
-    return f"contact/mover{a}-mover{b}"
+@functools.cache
+def magbot_body_names() -> tuple[str, ...]:
+    """Names of the bodies of one MagBot as in ``magbot.xml`` (``platform``, ``link1``, ...)."""
+    spec = mujoco.MjSpec.from_file(str(ASSETS / "magbot.xml"))
+    return tuple(body.name for body in spec.bodies if body.name != "world")
 
 
-def magbot_contact_sensor(magbot: int, other: str) -> str:
-    """Name of the sensor counting contacts of a MagBot (platform subtree) with ``tiles`` or an object."""
-    return f"contact/magbot{magbot}-{other}"
+def mover_contact_sensor(mover: int) -> str:
+    """Name of the sensor counting every contact of a mover."""
+    return f"contact/mover{mover}"
+
+
+def magbot_contact_sensor(magbot: int) -> str:
+    """Name of the sensor counting every contact of a MagBot's parts (the platform's subtree)."""
+    return f"contact/magbot{magbot}"
 
 
 def grasp_sensor(magbot: int, side: str, cube: int) -> str:
@@ -176,8 +179,9 @@ def grasp_sensor(magbot: int, side: str, cube: int) -> str:
     return f"grasp/magbot{magbot}-pad_{side}-cube{cube}"
 
 
-def _add_contact_sensor(spec: mujoco.MjSpec, name: str, first: tuple, second: tuple) -> None:
-    """Contact sensor counting contacts between two (objtype, name) sets; data 'found' (count of contacts)."""
+def _add_contact_sensor(spec: mujoco.MjSpec, name: str, first: tuple, second: tuple | None = None) -> None:
+    """Contact sensor counting the contacts of an (objtype, name) set with another, or with anything (None)."""
+    second = second if second is not None else (mujoco.mjtObj.mjOBJ_UNKNOWN, "")
     spec.add_sensor(
         name=name,
         type=mujoco.mjtSensor.mjSENS_CONTACT,
@@ -185,7 +189,7 @@ def _add_contact_sensor(spec: mujoco.MjSpec, name: str, first: tuple, second: tu
         objname=first[1],
         reftype=second[0],
         refname=second[1],
-        intprm=[1, 0, 1],
+        intprm=[1, 0, 1],  # data "found" (the number of matching contacts), no reduction, one slot
     )
 
 
@@ -255,16 +259,19 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
         block.pos = [0.0, 0.0, pedestal.height_m / 2]
         spec.site(f"pedestal{p}/top").pos = [0.0, 0.0, pedestal.height_m]
 
-    body, subtree = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_XBODY
-    for a, b in mover_pairs(config):
-        _add_contact_sensor(spec, mover_contact_sensor(a, b), (body, f"mover{a}/mover"), (body, f"mover{b}/mover"))
+    # A MagBot collides with everything (other MagBots and movers included) but its own parts and movers.
+    parts = magbot_body_names()
     for b in range(len(config.magbots)):
-        magbot = (subtree, f"magbot{b}/platform")
-        _add_contact_sensor(spec, magbot_contact_sensor(b, "tiles"), magbot, (subtree, "tiles"))
-        for name in object_names(config):
-            _add_contact_sensor(
-                spec, magbot_contact_sensor(b, name), magbot, (body, f"{name}/{name.rstrip('0123456789')}")
-            )
+        own = [f"magbot{b}/{name}" for name in parts]
+        for i, first in enumerate(own):
+            for second in own[i + 1 :] + [f"mover{3 * b + leg}/mover" for leg in range(3)]:
+                spec.add_exclude(bodyname1=first, bodyname2=second)
+
+    body, subtree = mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_XBODY
+    for k in range(config.n_movers):
+        _add_contact_sensor(spec, mover_contact_sensor(k), (body, f"mover{k}/mover"))
+    for b in range(len(config.magbots)):
+        _add_contact_sensor(spec, magbot_contact_sensor(b), (subtree, f"magbot{b}/platform"))
         for c in range(len(config.cubes)):
             for side in ("left", "right"):
                 pad = (body, f"magbot{b}/pad_{side}")

@@ -16,13 +16,13 @@ import numpy as np
 from magbot_rl import rewards
 from magbot_rl.model.constants import MOVER
 from magbot_rl.model.scene import SceneConfig
-from magbot_rl.sim.simulation import Collisions, Simulation
+from magbot_rl.sim.collisions import Collisions
+from magbot_rl.sim.simulation import TRACKING_MARGIN_M, Simulation
 
 # Tasks keep movers this far inside the tiles, room for their tracking error.
 
-TRACKING_MARGIN_M = 0.002
 SAFE_MOVER_SIZE_M = MOVER.mover_size_m + 2 * TRACKING_MARGIN_M
-COLLISION_KINDS = ("mover_mover", "mover_off_tiles", "magbot_tiles", "magbot_objects")
+COLLISION_KINDS = Collisions.kinds()
 
 
 def rotation_6d(quat: np.ndarray) -> np.ndarray:

@@ -9,7 +9,8 @@ import numpy as np
 from magbot_rl import rewards
 from magbot_rl.model.constants import CUBE_HALF_M, GEOMETRY
 from magbot_rl.model.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig
-from magbot_rl.sim.simulation import Collisions, Simulation
+from magbot_rl.sim.collisions import Collisions
+from magbot_rl.sim.simulation import Simulation
 from magbot_rl.tasks.base import Task, rotation_6d, up_vector
 
 
@@ -92,7 +93,9 @@ class PickPlaceTask(Task):
 
     def observation(self, sim: Simulation) -> np.ndarray:
         position, quat = sim.cube_pose()
-        return np.concatenate([position, rotation_6d(quat), position - sim.gripper_pose()[:3], sim.pad_contacts()])
+        return np.concatenate(
+            [position, rotation_6d(quat), position - sim.magbots[0].gripper_pose()[:3], sim.magbots[0].pad_contacts()]
+        )
 
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return (np.concatenate([[-0.5, -0.5, -0.1], -np.ones(6), -np.ones(3), [0, 0]]),
@@ -125,9 +128,9 @@ class PickPlaceTask(Task):
     def step_terms(self, sim: Simulation, collisions: Collisions, projection: float) -> dict[str, float]:
         terms = super().step_terms(sim, collisions, projection)
         if not self.config.sparse:
-            gripper, cube = sim.gripper_pose()[:3], sim.cube_pose()[0]
+            gripper, cube = sim.magbots[0].gripper_pose()[:3], sim.cube_pose()[0]
             terms["reach"] = float(self.config.w_reach * rewards.distance(gripper, cube, 0.05))
         return terms
 
     def released(self, sim: Simulation) -> bool:
-        return not any(sim.pad_contacts())
+        return not any(sim.magbots[0].pad_contacts())

@@ -78,7 +78,7 @@ class ReachTask(Task):
         return np.concatenate(parts)
 
     def achieved_goal(self, sim: Simulation) -> np.ndarray:
-        return self._goal_of(sim.gripper_pose())
+        return self._goal_of(sim.magbots[0].gripper_pose())
 
     def observation(self, sim: Simulation) -> np.ndarray:
         return np.concatenate([self.goal, self.goal - self.achieved_goal(sim)])

@@ -10,7 +10,8 @@ from magbot_rl import rewards
 from magbot_rl.model.constants import GEOMETRY
 from magbot_rl.model.layout import TileLayout
 from magbot_rl.model.scene import MagBotConfig, SceneConfig
-from magbot_rl.sim.simulation import Collisions, Simulation
+from magbot_rl.sim.collisions import Collisions
+from magbot_rl.sim.simulation import Simulation
 from magbot_rl.tasks.base import Task
 
 
@@ -81,7 +82,7 @@ class SingleTrackTask(Task):
     @staticmethod
     def platform_x(sim: Simulation) -> float:
         """x (m) of the platform: the midpoint of movers 1 and 2."""
-        (x1, x2) = sim.mover_poses()[:2, 0].tolist()
+        (x1, x2) = sim.magbots[0].mover_poses()[:2, 0].tolist()
         return (x1 + x2) / 2
 
     def oncoming_schedule(self, time_s: float) -> np.ndarray:
@@ -95,13 +96,14 @@ class SingleTrackTask(Task):
 
     def before_step(self, sim: Simulation, step: int) -> None:
         ahead = self.oncoming_schedule(sim.time_s + sim.control_period_s)
-        sim.command_movers(np.array([[ahead[0], ahead[1], 0.0]]), [3])
+        sim.free_movers[0].command(np.array([ahead[0], ahead[1], 0.0]))
 
     def achieved_goal(self, sim: Simulation) -> np.ndarray:
         return np.array([self.platform_x(sim)])
 
     def observation(self, sim: Simulation) -> np.ndarray:
-        oncoming = np.concatenate([sim.mover_poses()[3, :2], sim.mover_velocities()[3, :2]])
+        oncoming_mover = sim.free_movers[0]
+        oncoming = np.concatenate([oncoming_mover.pose()[:2], oncoming_mover.velocity()[:2]])
         corridor = [AREA_A_COLUMNS * TILE_M, AREA_B_X_M, CORRIDOR_Y_M, self.config.corridor_tiles * TILE_M]
         return np.concatenate([oncoming, corridor, self.goal, self.goal - self.achieved_goal(sim)])
 

@@ -9,7 +9,8 @@ import numpy as np
 from magbot_rl import rewards
 from magbot_rl.model.layout import TileLayout
 from magbot_rl.model.scene import CubeConfig, MagBotConfig, SceneConfig
-from magbot_rl.sim.simulation import Collisions, Simulation
+from magbot_rl.sim.collisions import Collisions
+from magbot_rl.sim.simulation import Simulation
 from magbot_rl.tasks.base import Task, rotation_6d
 from magbot_rl.tasks.pick_place import HORIZONTAL
 
@@ -83,14 +84,15 @@ class TransportTask(Task):
 
     def before_step(self, sim: Simulation, step: int) -> None:
         ahead = self.traffic_schedule(sim.time_s + sim.control_period_s)
-        sim.command_movers(np.column_stack([ahead, np.zeros(len(ahead))]), [3, 4])
+        for mover, (x, y) in zip(sim.free_movers, ahead.tolist()):
+            mover.command(np.array([x, y, 0.0]))
 
     def achieved_goal(self, sim: Simulation) -> np.ndarray:
         return sim.cube_pose()[0]
 
     def observation(self, sim: Simulation) -> np.ndarray:
         position, quat = sim.cube_pose()
-        traffic = np.concatenate([sim.mover_poses()[3:, :2], sim.mover_velocities()[3:, :2]], axis=1).ravel()
+        traffic = np.concatenate([np.concatenate([m.pose()[:2], m.velocity()[:2]]) for m in sim.free_movers])
         return np.concatenate([position, rotation_6d(quat), self.goal, self.goal - position, traffic])
 
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
