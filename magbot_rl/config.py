@@ -199,14 +199,12 @@ def apply_override(data: dict, override: str) -> dict:
 
 def _check_values(c: TrainConfig) -> None:
     """Checks beyond types: known env id and options, algorithm arguments, positive counts."""
-    import gymnasium as gym
+    from magbot_rl.tasks import TASKS
 
-    import envs  # registers the MagBot environments
-
-    ids = sorted(task.name for task in envs.TASKS)
-    if c.env.id not in ids or c.env.id not in gym.registry:
+    ids = sorted(task.name for task in TASKS)  # each task's env id (registered by the envs package)
+    if c.env.id not in ids:
         raise ConfigError(f"config key 'env.id': unknown env id {c.env.id!r}; allowed: {ids}")
-    task = next(task for task in envs.TASKS if task.name == c.env.id)
+    task = next(task for task in TASKS if task.name == c.env.id)
     _check_env_kwargs(c.env.kwargs, task)
     _choice("env.vec_env", c.env.vec_env, VEC_ENVS)
     _choice("algorithm.name", c.algorithm.name, ALGORITHMS)
@@ -228,7 +226,7 @@ def _check_values(c: TrainConfig) -> None:
         if c.algorithm.name not in OFF_POLICY:
             raise ConfigError(f"config key 'algorithm.her': HER needs an off-policy algorithm {list(OFF_POLICY)}")
         if not task.goal_conditioned:
-            goal_ids = [t.name for t in envs.TASKS if t.goal_conditioned]
+            goal_ids = [t.name for t in TASKS if t.goal_conditioned]
             raise ConfigError(f"config key 'algorithm.her': {c.env.id} is not goal-conditioned; HER needs {goal_ids}")
         for key, value in c.algorithm.her.items():
             where = f"algorithm.her.{key}"
@@ -253,7 +251,7 @@ def _choice(path: str, value: Any, allowed: tuple) -> None:
 
 
 def _check_env_kwargs(kwargs: dict, task: type) -> None:
-    from envs.magbot_env import ACTION_MODES
+    from magbot_rl.control.action_maps import ACTION_MODES
     from magbot_rl.model.kinematics import POSE_FIELDS
 
     env_options = {"action_mode": (str,), "axes": (list,), "render_mode": (str, type(None)), "width": (int,),

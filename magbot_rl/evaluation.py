@@ -18,9 +18,9 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
-import envs
 from magbot_rl.config import ALGORITHMS, ConfigError, algorithm_class, config_from_dict
-from magbot_rl.tasks import COLLISION_KINDS
+from magbot_rl.tasks import COLLISION_KINDS, TASKS
+from magbot_rl.training import ENVS_MODULE
 
 
 class EvalError(ValueError):
@@ -293,7 +293,7 @@ def evaluate_from_args(args) -> dict:
     algorithm, normalised, checkpoint, run_dir = None, False, None, None
     if args.policy == "scripted":
         if args.env is None:
-            raise EvalError("--policy scripted needs --env, one of " + str([t.name for t in envs.TASKS]))
+            raise EvalError("--policy scripted needs --env, one of " + str([t.name for t in TASKS]))
         env_id = args.env
     else:
         if args.checkpoint is None:
@@ -311,7 +311,7 @@ def evaluate_from_args(args) -> dict:
     if args.plot and run_dir is None:
         raise EvalError("--plot draws a training run's curves: give a run folder or a checkpoint inside one")
     config_from_dict({"env": {"id": env_id, "kwargs": env_kwargs}})  # the same checks as train.py's
-    env = gym.make(env_id, render_mode="rgb_array" if args.video else None, **env_kwargs)
+    env = gym.make(f"{ENVS_MODULE}:{env_id}", render_mode="rgb_array" if args.video else None, **env_kwargs)
     try:
         if args.policy == "scripted":
             act, source = expert_for(env), "scripted expert"

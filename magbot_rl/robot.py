@@ -355,7 +355,7 @@ class MagBot:
 
     # ------------------------------------------------------------------ proprioception
     def proprioception(self) -> np.ndarray:
-        """``(30,)``: gripper position (m), 6D rotation, opening (m), linear and angular velocity; per mover its
+        """``(29,)``: gripper position (m), 6D rotation, opening (m), linear and angular velocity; per mover its
         offset from the mover 1-2 midpoint in the platform frame (m) and cos, sin of its yaw relative to the
         heading; the mode (1 = single-track)."""
         pose = self.gripper_pose()
@@ -373,7 +373,7 @@ class MagBot:
         )
 
     def proprioception_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Bounds ``(30,)`` x2 of :meth:`proprioception` on this simulation's layout."""
+        """Bounds ``(29,)`` x2 of :meth:`proprioception` on this simulation's layout."""
         size_x, size_y = self._sim.scene.layout.size_m
         low = np.concatenate([[-0.5, -0.5, -0.1], -np.ones(6), [0.0], -10 * np.ones(6), -np.ones(12), [0.0]])
         high = np.concatenate(

@@ -41,6 +41,7 @@ from magbot_rl.config import (
 )
 
 CHECKPOINT_PATTERN = re.compile(r"model_(\d+)_steps\.zip$")
+ENVS_MODULE = "envs"  # the package that registers the MagBot ids; gymnasium imports it by name on make
 DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "reach_ppo.yaml"  # python train.py
 
 
@@ -48,9 +49,7 @@ def make_env(env_id: str, kwargs: dict):
     """One environment (a module-level function, so subprocess vector envs can pickle it)."""
     import gymnasium as gym
 
-    import envs  # noqa: F401  (registers the MagBot ids in this process)
-
-    return gym.make(env_id, **kwargs)
+    return gym.make(f"{ENVS_MODULE}:{env_id}", **kwargs)
 
 
 def build_vec_env(config: TrainConfig, seed: int, monitor_dir: Path | None, n_envs: int | None = None,

@@ -129,3 +129,20 @@ def test_ik_targets_are_where_the_model_puts_the_movers():
     sim = Simulation(SceneConfig())
     pose = np.array(sim.scene.magbots[0].pose)
     np.testing.assert_allclose(sim.magbots[0].mover_poses()[:, [0, 1, 5]], inverse_kinematics(pose), atol=1e-12)
+
+
+def test_the_shipped_scene_file_is_the_built_scene_and_runs():
+    """``assets/scene.xml`` (``python -m magbot_rl.model.scene`` writes it) opens as a whole scene, welds included."""
+    from magbot_rl.model.scene import ASSETS
+
+    shipped = mujoco.MjModel.from_xml_path(str(ASSETS / "scene.xml"))
+    built = build_model(SceneConfig())
+    for field in ("nq", "nv", "nu", "nbody", "ngeom", "neq", "nexclude", "nsensor", "ntendon"):
+        assert getattr(shipped, field) == getattr(built, field), field
+    assert [shipped.body(i).name for i in range(shipped.nbody)] == [built.body(i).name for i in range(built.nbody)]
+    data = mujoco.MjData(shipped)
+    sim = Simulation(SceneConfig())
+    data.qpos[:], data.ctrl[:] = sim.data.qpos, sim.data.ctrl  # the closed chain at rest, as reset puts it
+    mujoco.mj_step(shipped, data, nstep=1000)
+    assert not any(w.number for w in data.warning)
+    np.testing.assert_allclose(data.qpos, sim.data.qpos, atol=2e-3)  # it stays standing: the welds hold it up

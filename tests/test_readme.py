@@ -1,13 +1,16 @@
-"""The README's usage example runs as written and collides with nothing."""
+"""The README's Python examples run as written; the simulation example collides with nothing."""
 
 import re
 from pathlib import Path
 
 
-def test_readme_example_runs():
+def test_readme_examples_run():
     readme = (Path(__file__).parents[1] / "README.md").read_text()
-    example = re.search(r"```python\n(.*?)```", readme, re.S).group(1)
+    examples = re.findall(r"```python\n(.*?)```", readme, re.S)
+    assert len(examples) >= 2
     namespace: dict = {}
-    exec(compile(example, "README.md", "exec"), namespace)
+    exec(compile(examples[0], "README.md", "exec"), namespace)
     assert not namespace["collisions"]
-    assert namespace["sim"].single_track()
+    assert namespace["magbot"].single_track()
+    for example in examples[1:]:
+        exec(compile(example, "README.md", "exec"), {})

@@ -239,8 +239,8 @@ def plan_period(
     """Advance all channels by one control period; updates ``channels.q`` and ``channels.v`` in place.
 
     Returns the set-points at the end of each physics step ``(n_substeps, C, D)`` and the mover set-points at
-    the start and after each step ``(n_substeps + 1, C, M, 3)`` (M = 3 movers per MagBot, 1 per mover). Within a period the coordinates move with
-    constant acceleration.
+    the start and after each step ``(n_substeps + 1, C, M, 3)`` (M = 3 movers per MagBot, 1 per mover). Within a
+    period the coordinates move with constant acceleration.
     """
     c, n_coords, m = channels.q.shape[0], channels.q.shape[1], channels.n_movers
     constants = channels.constants

@@ -282,3 +282,15 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
 def build_model(config: SceneConfig) -> mujoco.MjModel:
     """Compile the scene described by ``config``."""
     return build_spec(config).compile()
+
+
+def write_scene_xml(path: str | Path = ASSETS / "scene.xml", config: SceneConfig | None = None) -> Path:
+    """Write a whole scene (default: the lab's 4 x 3 layout with one MagBot, welds and sensors included) as one
+    MJCF file that ``python -m mujoco.viewer --mjcf`` opens; the file is what ``build_spec`` composes."""
+    path = Path(path)
+    path.write_text(build_spec(config if config is not None else SceneConfig()).to_xml())
+    return path
+
+
+if __name__ == "__main__":
+    print(f"wrote {write_scene_xml()}")
