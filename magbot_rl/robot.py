@@ -138,10 +138,16 @@ class MagBot:
             ChannelKind.MAGBOT, coords[None].copy(), np.zeros((1, 7)), coords[None].copy(), LINKAGE_LOWER,
             LINKAGE_UPPER,
         )  # fmt: skip
-        self._target = coords.copy()  # the accepted command, in linkage coordinates
+        self._set_target(coords.copy())
         self._fallback = coords.copy()  # where it brakes to when the way to the target is not clear
         self._mode = bool(single_track)  # mode of the target
         self._raw = False  # driven by raw mover commands
+
+    def _set_target(self, coords: np.ndarray) -> None:
+        """Accept a command (linkage coordinates); the pose and movers it stands for are worked out once."""
+        self._target = coords  # the accepted command
+        self._target_pose = from_linkage_coordinates(coords, self._sim.scene.z_m)[0]
+        self._target_movers: np.ndarray | None = None  # its movers, when first asked for
 
     def _resume_pose_control(self) -> None:
         channels, z_m = self._sim._mover_channels, self._sim.scene.z_m
@@ -173,7 +179,7 @@ class MagBot:
         q_sub, movers = plan_period(channel, *arguments)
         checks = sim._plan_checks
         if first_unsafe_step(1, q_sub[:, 0], movers[1:, 0], channel.constants, *checks) < 0 and stop_is_clear(
-            channel, 0, *arguments, checks
+            channel, 0, sim.limits, sim.control_period_s, checks
         ):
             self._fallback = channel.q[0].copy()
             return movers[:, 0]
@@ -205,11 +211,10 @@ class MagBot:
         start = channel.q[0]
         fraction = sim._segment_fraction(1, start, target)
         accepted = start + fraction * (target - start)
-        self._target = accepted
+        self._set_target(accepted)
         self._mode = bool(accepted[2] < 0.0 or (accepted[2] == 0.0 and mode))
         mode_refused = self._mode != mode
-        commanded, _ = from_linkage_coordinates(accepted, sim.scene.z_m)
-        projection = float(np.linalg.norm(pose - commanded)) + float(mode_refused)
+        projection = float(np.linalg.norm(pose - self._target_pose)) + float(mode_refused)
         return CommandReport(projection, fraction == 0.0 and bool(np.any(target != start)), mode_refused)
 
     def command_movers(self, targets: np.ndarray) -> CommandReport:
@@ -270,7 +275,7 @@ class MagBot:
 
     def gripper_target(self) -> np.ndarray:
         """The gripper pose ``(7,)`` last commanded (as accepted)."""
-        return from_linkage_coordinates(self._target, self._sim.scene.z_m)[0]
+        return self._target_pose.copy()
 
     def gripper_setpoint(self) -> np.ndarray:
         """Current set-point pose ``(7,)`` of the gripper."""
@@ -280,7 +285,9 @@ class MagBot:
         """(x, y, gamma) of its movers at the commanded target ``(3, 3)``."""
         if self._raw:
             return self._sim._mover_channels.target[self._rows].copy()
-        return movers_from_linkage_coordinates(self._target)
+        if self._target_movers is None:
+            self._target_movers = movers_from_linkage_coordinates(self._target)
+        return self._target_movers.copy()
 
     def mover_setpoints(self) -> np.ndarray:
         """Current (x, y, gamma) set-points of its movers ``(3, 3)``."""

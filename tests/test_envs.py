@@ -9,8 +9,9 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import envs
 from magbot_rl.experts import expert_for
+from magbot_rl.model.kinematics import POSE_FIELDS
 
-ENV_IDS = [task.name for task in envs.TASKS]
+ENV_IDS = list(envs.ENV_IDS)
 VARIANTS = [(env_id, mode) for env_id in ENV_IDS for mode in ("gripper", "movers")]
 
 
@@ -60,6 +61,29 @@ def test_reward_terms_sum_to_the_reward_and_observations_stay_in_bounds(env_id, 
         assert env.observation_space.contains(obs)
         if terminated or truncated:
             obs, _ = env.reset()
+    env.close()
+
+
+@pytest.mark.parametrize(("env_id", "mode"), VARIANTS)
+def test_hostile_actions_are_accepted_and_keep_every_planned_mover_on_the_tiles(env_id, mode):
+    """Bang-bang and finger hammering on all seven gripper axes (or the nine mover coordinates): no exception, finite
+    observations, and no 1 ms set-point of any mover off the tiles (the soak benchmark runs this at length)."""
+    env = _make(env_id, mode, **({"axes": POSE_FIELDS} if mode == "gripper" else {}))
+    sim = env.unwrapped.sim
+    env.reset(seed=0)
+    shape = env.action_space.shape
+    finger = np.zeros(shape, np.float32)
+    finger[POSE_FIELDS.index("finger_opening") if mode == "gripper" else 8] = 1.0
+    for step in range(160):
+        sign = 1.0 if step % 2 else -1.0
+        action = [np.ones(shape, np.float32), -np.ones(shape, np.float32), np.full(shape, sign, np.float32),
+                  sign * finger][step // 40]  # fmt: skip
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert env.observation_space.contains(obs) and np.isfinite(reward)
+        assert sim.scene.layout.footprints_on_tiles(sim.last_mover_setpoints()).all()
+        if terminated or truncated:
+            env.reset()
+    assert sim.warnings() == {}
     env.close()
 
 

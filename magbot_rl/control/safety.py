@@ -54,11 +54,17 @@ def _map(kind, q, constants, out):
 
 
 @numba.njit(cache=True)
-def _pads_clear(q, constants, z_m, pad, clearance) -> bool:
-    """Finger pads at least ``clearance`` above the tiles at linkage coordinates ``q``."""
+def _pads_lowest(q, constants, z_m, pad) -> float:
+    """Height (m) of the pads' lowest point at linkage coordinates ``q``."""
     c3, k3, n = constants[1], constants[2], constants[6]
     z = c3 + k3 * math.cos(q[2]) + n * math.cos(q[3]) + z_m
-    return pads_lowest_z(z, q[3], q[4], q[6], pad) >= clearance - 1e-12
+    return pads_lowest_z(z, q[3], q[4], q[6], pad)
+
+
+@numba.njit(cache=True)
+def _pads_clear(q, constants, z_m, pad, clearance) -> bool:
+    """Finger pads at least ``clearance`` above the tiles at linkage coordinates ``q``."""
+    return _pads_lowest(q, constants, z_m, pad) >= clearance - 1e-12
 
 
 @numba.njit(cache=True)
@@ -124,17 +130,31 @@ def first_unsafe_step(kind, q_sub, movers, constants, z_m, pad, clearance, half,
 
 
 @numba.njit(cache=True)
-def _stop_kernel(kind, q, v, constants, limits, period_s, lower, upper, jacobians, bends, n_substeps, max_periods,
+def _stop_kernel(kind, q, v, constants, limits, period_s, lower, upper, jacobians, bends, n_samples, max_periods,
                  z_m, pad, clearance, half, extent, holes, obstacles) -> bool:  # fmt: skip
+    """Brake to a halt at ``q``, period by period as the planner does, checking ``n_samples`` points a period.
+    The planner's path does not depend on how many points it is sampled at; between two samples every footprint
+    is grown by the largest move of a point of it from one sample to the next, and the pads are kept higher by
+    the most they fell from one sample to the next, so the check covers the whole path."""
     n_coords, n_movers = q.shape[1], jacobians.shape[1]
     q, v, target = q.copy(), v.copy(), q.copy()
     jacobians, bends = jacobians.copy(), bends.copy()
-    q_sub, v_next = np.empty((n_substeps, 1, n_coords)), np.empty((1, n_coords))
-    movers = np.empty((n_substeps + 1, 1, n_movers, 3))
+    q_sub, v_next = np.empty((n_samples, 1, n_coords)), np.empty((1, n_coords))
+    movers = np.empty((n_samples + 1, 1, n_movers, 3))
+    radius = half * math.sqrt(2.0)
     for _ in range(max_periods):
         _plan_kernel(kind, q, v, target, constants, limits, period_s, lower, upper, jacobians, bends, q_sub, v_next,
                      movers)  # fmt: skip
-        checks = (z_m, pad, clearance, half, extent, holes, obstacles)
+        grow, sink = 0.0, 0.0  # largest move of a footprint point, and fall of the pads, between two samples
+        lowest = _pads_lowest(q[0], constants, z_m, pad) if kind == 1 else 0.0
+        for s in range(n_samples):
+            for k in range(min(n_movers, 3)):
+                a, b = movers[s, 0, k], movers[s + 1, 0, k]
+                grow = max(grow, math.hypot(b[0] - a[0], b[1] - a[1]) + radius * abs(b[2] - a[2]))
+            if kind == 1:
+                previous, lowest = lowest, _pads_lowest(q_sub[s, 0], constants, z_m, pad)
+                sink = max(sink, previous - lowest)
+        checks = (z_m, pad, clearance + sink, half + grow, extent, holes, obstacles)
         if first_unsafe_step(kind, q_sub[:, 0], movers[1:, 0, :3], constants, *checks) >= 0:
             return False
         speed, distance = 0.0, 0.0
@@ -142,23 +162,22 @@ def _stop_kernel(kind, q, v, constants, limits, period_s, lower, upper, jacobian
             q[0, d], v[0, d] = q_sub[-1, 0, d], v_next[0, d]
             speed += v[0, d] * v[0, d]
             distance += (q[0, d] - target[0, d]) ** 2
-        if speed < 1e-18 and distance < 1e-18:
+        if speed < 1e-10 and distance < 1e-12:  # what is left of the motion is under a micrometre
             return True
     return False
 
 
-def stop_is_clear(channels: Channels, row: int, limits: MotionLimits, period_s: float, n_substeps: int,
-                  checks: tuple, max_periods: int = 50) -> bool:  # fmt: skip
+def stop_is_clear(channels: Channels, row: int, limits: MotionLimits, period_s: float, checks: tuple,
+                  max_periods: int = 50, samples: tuple[int, ...] = (8, 40)) -> bool:  # fmt: skip
     """Whether braking channel ``row`` to a halt at its current set-point (the planner heading back to it from
     where its speed carries it) keeps every 1 ms set-point safe, within ``max_periods`` periods. ``checks``:
-    (z_m, pad dimensions, clearance, half mover edge, tile extent, hole centres, obstacles), as
-    :func:`first_unsafe_step`."""
+    (z_m, pad dimensions, clearance, half mover edge, tile extent, holes, obstacles), as :func:`first_unsafe_step`.
+    The path is checked at ``samples[0]`` points a period (see :func:`_stop_kernel`), and where that coarse check
+    fails (near an edge, the footprints it grows between samples matter), at each of ``samples[1]``."""
     if not channels.v[row].any():
         return True
-    return bool(
-        _stop_kernel(
-            int(channels.kind), channels.q[row : row + 1], channels.v[row : row + 1], channels.constants,
-            limits.array, period_s, channels.lower, channels.upper, channels.jacobians[row : row + 1],
-            channels.bends[row : row + 1], n_substeps, max_periods, *checks,
-        )
+    arguments = (
+        int(channels.kind), channels.q[row : row + 1], channels.v[row : row + 1], channels.constants, limits.array,
+        period_s, channels.lower, channels.upper, channels.jacobians[row : row + 1], channels.bends[row : row + 1],
     )  # fmt: skip
+    return any(_stop_kernel(*arguments, n, max_periods, *checks) for n in samples)

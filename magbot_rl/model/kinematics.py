@@ -345,9 +345,9 @@ def check_workspace(
 def _workspace_arguments(layout: TileLayout | None, geometry: MagBotGeometry, mover_size_m: float) -> tuple:
     """Geometry, limits, half mover size, tile extent (negative: no tile check) and holes for the kernels."""
     if layout is None:
-        extent, holes = _NO_TILES, np.zeros((0, 2))
+        extent, holes = _NO_TILES, np.zeros((0, 4))
     else:
-        extent, holes = layout.extent_m, layout.hole_centres_m
+        extent, holes = layout.extent_m, layout.holes_m
     return ik_constants(geometry), _workspace_constants(geometry), mover_size_m / 2, extent, holes
 
 

@@ -56,9 +56,10 @@ class TileLayout:
         return np.array([self.tile_size_m / 2, *self.size_m])
 
     @cached_property
-    def hole_centres_m(self) -> np.ndarray:
-        """Centres ``(H, 2)`` (m) of the holes inside the grid's bounding rectangle."""
-        return (np.argwhere(~self.mask) + 0.5) * self.tile_size_m
+    def holes_m(self) -> np.ndarray:
+        """The holes inside the grid's bounding rectangle as boxes ``(H, 4)``: centre x, y and half sizes (m)."""
+        centres = (np.argwhere(~self.mask) + 0.5) * self.tile_size_m
+        return np.column_stack([centres, np.full((len(centres), 2), self.tile_size_m / 2)]).reshape(-1, 4)
 
     def footprints_on_tiles(self, poses: np.ndarray, size_m: float = MOVER.mover_size_m) -> np.ndarray:
         """Whether square footprints at ``poses`` ``(..., 3)`` of x, y (m), yaw (rad) lie wholly on tiles ``(...)``.
@@ -73,31 +74,8 @@ class TileLayout:
         flat = np.ascontiguousarray(poses).reshape(-1, 3)
         out = np.empty(len(flat), dtype=bool)
         tile_half, size_x, size_y = self.extent_m
-        _footprints_kernel(flat, size_m / 2, tile_half, size_x, size_y, self.hole_centres_m, out)
+        _footprints_kernel(flat, size_m / 2, tile_half, size_x, size_y, self.holes_m, out)
         return out.reshape(poses.shape[:-1])
-
-
-@numba.njit(cache=True)
-def footprint_clear(x, y, yaw, half, tile_half, size_x, size_y, holes) -> bool:
-    """Whether one square footprint (centre x, y, yaw, half edge ``half``) lies wholly on the tiles of a grid of
-    extent size_x, size_y with hole centres ``holes`` (H, 2); compiled, for use inside other kernels."""
-    slack = 1e-9
-    cos, sin = math.cos(yaw), math.sin(yaw)
-    spread = abs(cos) + abs(sin)
-    reach = half * spread  # half extent of the rotated square along x and y
-    if min(x, size_x - x, y, size_y - y) < reach - slack:
-        return False
-    hole_reach = half + tile_half * spread  # a hole's half extent along the mover's own axes
-    for h in range(holes.shape[0]):
-        dx, dy = x - holes[h, 0], y - holes[h, 1]
-        if not (
-            abs(dx) >= tile_half + reach - slack
-            or abs(dy) >= tile_half + reach - slack
-            or abs(dx * cos + dy * sin) >= hole_reach - slack
-            or abs(dy * cos - dx * sin) >= hole_reach - slack
-        ):
-            return False
-    return True
 
 
 @numba.njit(cache=True)
@@ -120,6 +98,18 @@ def clear_of_boxes(x, y, yaw, half, boxes) -> bool:
         ):
             return False
     return True
+
+
+@numba.njit(cache=True)
+def footprint_clear(x, y, yaw, half, tile_half, size_x, size_y, holes) -> bool:
+    """Whether one square footprint (centre x, y, yaw, half edge ``half``) lies wholly on the tiles of a grid of
+    extent size_x, size_y with holes ``holes`` (H, 4) (centre, half sizes, as :func:`clear_of_boxes` takes them);
+    compiled, for use inside other kernels."""
+    cos, sin = math.cos(yaw), math.sin(yaw)
+    reach = half * (abs(cos) + abs(sin))  # half extent of the rotated square along x and y
+    if min(x, size_x - x, y, size_y - y) < reach - 1e-9:
+        return False
+    return clear_of_boxes(x, y, yaw, half, holes)
 
 
 @numba.njit(cache=True)

@@ -40,17 +40,17 @@ class Collisions:
     magbot_magbot: tuple[tuple[int, int], ...] = ()  # (b1, b2), b1 < b2
     magbot_movers: tuple[tuple[int, int], ...] = ()  # (b, k): a mover other than its own three
 
-    @classmethod
-    def kinds(cls) -> tuple[str, ...]:
+    @staticmethod
+    def kinds() -> tuple[str, ...]:
         """Names of the kinds, in field order."""
-        return tuple(f.name for f in dataclasses.fields(cls))
+        return _KINDS
 
     def counts(self) -> dict[str, int]:
         """Number of colliding pairs (or movers off the tiles) per kind."""
         return {kind: len(getattr(self, kind)) for kind in self.kinds()}
 
     def __bool__(self) -> bool:
-        return any(getattr(self, kind) for kind in self.kinds())
+        return self != NO_COLLISIONS
 
     def union(self, other: Collisions) -> Collisions:
         """Collisions seen in either advance."""
@@ -72,6 +72,7 @@ class Collisions:
         }
 
 
+_KINDS = tuple(f.name for f in dataclasses.fields(Collisions))
 NO_COLLISIONS = Collisions()
 
 # Owner kinds of the geoms.
@@ -96,6 +97,7 @@ class ContactClassifier:
             [[[adr(grasp_sensor(b, side, c)) for side in ("left", "right")] for c in range(n_cubes)]
              for b in range(n_magbots)], dtype=int,
         ).reshape(n_magbots, n_cubes, 2)  # fmt: skip
+        self._agent_adr = np.concatenate([self.mover_adr, self.magbot_adr])
         # Owner of every geom: (kind, index).
         kind, owner = np.full(model.ngeom, _OTHER), np.full(model.ngeom, -1)
         body_of = model.geom_bodyid
@@ -127,6 +129,8 @@ class ContactClassifier:
     def flagged_steps(self, sensors: np.ndarray) -> np.ndarray:
         """Steps ``(S,)`` at which an agent touched something other than a cube its pads grip, each the first of a
         run with the same agents touching."""
+        if not sensors[:, self._agent_adr].any():  # nothing touched any agent: the common case
+            return np.zeros(0, dtype=int)
         touching = sensors[:, self.mover_adr] > 0
         if len(self.magbot_adr):
             grips = sensors[:, self.grasp_adr].reshape(len(sensors), len(self.magbot_adr), -1).sum(-1)

@@ -110,7 +110,7 @@ class Simulation:
         # Static obstacles no mover may enter: the pedestals' footprints (centre x, y, half sizes), kept up to date.
         pedestals = [[*p.centre_xy_m, p.size_xy_m[0] / 2, p.size_xy_m[1] / 2] for p in self.scene.pedestals]
         self._obstacles = np.array(pedestals, dtype=float).reshape(-1, 4)
-        self._tile_arguments = (self.scene.layout.extent_m, self.scene.layout.hole_centres_m, self._obstacles)
+        self._tile_arguments = (self.scene.layout.extent_m, self.scene.layout.holes_m, self._obstacles)
         # What planned set-points are checked with: z_m, pads, clearance, half mover edge, tiles, holes, obstacles.
         plan_half_m = MOVER.mover_size_m / 2 + _PLAN_MARGIN_SHARE * margin
         self._plan_checks = (
@@ -209,8 +209,9 @@ class Simulation:
         # One set-point channel per mover (its own x, y, gamma); a MagBot's follow its MagBot's plan unless it
         # takes raw mover commands.
         self._mover_channels = Channels(
-            ChannelKind.MOVER, movers.copy(), np.zeros_like(movers), movers.copy(), -_UNBOUNDED, _UNBOUNDED
-        )
+            ChannelKind.MOVER, movers.copy(), np.zeros_like(movers), movers.copy(), -_UNBOUNDED, _UNBOUNDED,
+            jacobians=np.tile(np.eye(3), (len(movers), 1, 1, 1)), bends=np.zeros(len(movers)),
+        )  # a mover's map is the identity: its Jacobian is the unit matrix, its bend 0, wherever it is
         for magbot, pose, mode in zip(self.magbots, poses, modes):
             magbot._reset(pose, bool(mode))
             magbot.braking_periods = 0
@@ -265,21 +266,28 @@ class Simulation:
         return plan
 
     def _plan_movers(self, rows: np.ndarray) -> np.ndarray:
-        """Plan the mover channels; a free mover whose plan would leave the tiles brakes instead."""
-        channels, period, steps = self._mover_channels, self.control_period_s, self.steps_per_period
-        saved = channels.q.copy(), channels.v.copy(), None if channels.jacobians is None else channels.jacobians.copy()
-        movers = plan_period(channels, self.limits, period, steps)[1][:, :, 0]
-        free = np.zeros(len(rows), dtype=bool)
-        free[3 * len(self.magbots) :] = True
+        """Plan the mover channels of ``rows`` (bool, n_movers) ``(steps + 1, rows, 3)``; a free mover whose plan
+        would leave the tiles or enter an obstacle brakes instead (unless it took a raw command)."""
+        channels, index = self._mover_channels, np.flatnonzero(rows)
+        part = Channels(
+            ChannelKind.MOVER, channels.q[index], channels.v[index], channels.target[index], channels.lower,
+            channels.upper, channels.constants, channels.jacobians[index], channels.bends[index],
+        )  # fmt: skip
+        saved = part.q.copy(), part.v.copy(), part.jacobians.copy(), part.bends.copy()
+        arguments = self.limits, self.control_period_s, self.steps_per_period
+        movers = plan_period(part, *arguments)[1][:, :, 0]
+        checked = (index >= 3 * len(self.magbots)) & ~self._unchecked_movers[index]
         unsafe = [
-            k for k in np.flatnonzero(free & rows & ~self._unchecked_movers)
-            if first_unsafe_step(0, movers[1:, k], movers[1:, k : k + 1], channels.constants, *self._plan_checks) >= 0
+            i for i in np.flatnonzero(checked)
+            if first_unsafe_step(0, movers[1:, i], movers[1:, i : i + 1], channels.constants, *self._plan_checks) >= 0
         ]  # fmt: skip
         if unsafe:
-            channels.q, channels.v, channels.jacobians = saved[0], saved[1], saved[2]
-            channels.target[unsafe] = saved[0][unsafe]
-            movers = plan_period(channels, self.limits, period, steps)[1][:, :, 0]
-        return movers[:, rows]
+            part.q, part.v, part.jacobians, part.bends = saved
+            part.target[unsafe] = part.q[unsafe]
+            channels.target[index[unsafe]] = part.q[unsafe]
+            movers = plan_period(part, *arguments)[1][:, :, 0]
+        channels.q[index], channels.v[index] = part.q, part.v
+        return movers
 
     def _fill_controls(self, plan: np.ndarray) -> None:
         velocity = (plan[1:] - plan[:-1]) * (1.0 / self.model.opt.timestep)  # (steps, n_movers, 3)
