@@ -74,8 +74,19 @@ def segment_fraction(kind, start, end, constants, z_m, pad, clearance, half, ext
     ``kind`` 0: one mover's (x, y, gamma); 1: a MagBot's linkage coordinates (its three movers apart, the pads
     clear of the tiles). ``obstacles`` (B, 4): static rectangles no mover may enter. ``start`` itself is taken
     as given. The points are spaced so that no footprint corner (at ``half * sqrt(2)`` from its centre) moves
-    more than ``corner_step_m`` between two of them.
+    more than ``corner_step_m`` between two of them. A first pass eight times coarser, with every footprint grown
+    by the step that led to it (which covers the way there), settles most commands at an eighth of the cost.
     """
+    arguments = (kind, start, end, constants, z_m, pad, clearance, half, extent, holes, obstacles)
+    if _scan(*arguments, 8.0 * corner_step_m, True) == 1.0:
+        return 1.0
+    return _scan(*arguments, corner_step_m, False)
+
+
+@numba.njit(cache=True)
+def _scan(kind, start, end, constants, z_m, pad, clearance, half, extent, holes, obstacles, corner_step_m, grown):
+    """The scan of :func:`segment_fraction`; ``grown``: each footprint grown by the step that led to it and the
+    pads kept higher by how far they fell on it, so that the whole way between points is covered."""
     n_movers = 1 if kind == 0 else 3
     a, b = np.empty((n_movers, 3)), np.empty((n_movers, 3))
     _map(kind, start, constants, a)
@@ -91,6 +102,7 @@ def segment_fraction(kind, start, end, constants, z_m, pad, clearance, half, ext
     for k in range(n_movers):
         for d in range(3):
             previous[k, d] = a[k, d]
+    lowest = _pads_lowest(start, constants, z_m, pad) if kind == 1 else 0.0
     i, t_good = 1, 0.0
     while i <= n_points:
         t = i / n_points
@@ -105,10 +117,14 @@ def segment_fraction(kind, start, end, constants, z_m, pad, clearance, half, ext
             n_points *= 2
             i = 2 * i - 1
             continue
-        if not _movers_clear(movers, half, extent, holes, obstacles, kind == 1):
+        grow = step if grown else 0.0
+        if not _movers_clear(movers, half + grow, extent, holes, obstacles, kind == 1):
             return t_good
-        if kind == 1 and not _pads_clear(point, constants, z_m, pad, clearance):
-            return t_good
+        if kind == 1:
+            previous_lowest, lowest = lowest, _pads_lowest(point, constants, z_m, pad)
+            sink = max(previous_lowest - lowest, 0.0) if grown else 0.0
+            if lowest < clearance + sink - 1e-12:
+                return t_good
         t_good = t
         for k in range(n_movers):
             for d in range(3):
