@@ -1,9 +1,9 @@
 """What reading contacts costs on a shared floor: 4 MagBots and 4 free movers (16 movers) on 8 x 6 tiles.
 
-The same 40-step periods, with the same controls, are rolled out three times in one run: on the model as built
-(one contact sensor per mover and per MagBot), on the same model without its contact sensors, and on a model
-with the n^2 pair sensors of the old design (one per pair of movers, 120 here). The classification in Python
-(:meth:`Simulation._collisions`) is timed on its own. Figures are medians over the periods, in ms per period.
+The same 40-step periods, with the same controls, are rolled out back to back on three models: as built (one
+contact sensor per mover and per MagBot), the same without its contact sensors, and with the n^2 pair sensors of
+the old design (one per pair of movers, 120 here). The classification in Python (:meth:`Simulation._collisions`)
+is timed on its own. Figures are medians over the periods, in ms per period.
 
     python benchmarks/bench_contacts.py --periods 200 --repeats 5
 """
@@ -78,12 +78,15 @@ def main() -> None:
     runner, steps = rollout.Rollout(nthread=0), sim.steps_per_period
     timings = {name: [] for name in models}
     classify = []
+    buffers = {
+        name: (mujoco.MjData(model), np.zeros((1, steps, mujoco.mj_stateSize(model, SPEC))),
+               np.zeros((1, steps, model.nsensordata)))
+        for name, model in models.items()
+    }  # fmt: skip
     for _ in range(args.repeats):
-        for name, model in models.items():
-            data = mujoco.MjData(model)
-            states = np.zeros((1, steps, mujoco.mj_stateSize(model, SPEC)))
-            sensors = np.zeros((1, steps, model.nsensordata))
-            for state, controls in records:
+        for state, controls in records:  # the three models back to back on each period: they share the load
+            for name, model in models.items():
+                data, states, sensors = buffers[name]
                 start = time.perf_counter()
                 runner.rollout([model], [data], state[None], controls[None], control_spec=CTRL, skip_checks=True,
                                nstep=steps, state=states, sensordata=sensors)  # fmt: skip
@@ -97,15 +100,18 @@ def main() -> None:
             sim._collisions()
             classify.append(time.perf_counter() - start)
     base = statistics.median(timings["no contact sensors"]) * 1e3
+    ratio = {
+        name: statistics.median(np.array(v) / np.array(timings["no contact sensors"])) for name, v in timings.items()
+    }
     print(f"floor: {len(scene.magbots)} MagBots, {scene.n_movers} movers, nsensor as built {sim.model.nsensor}")
     print(f"{'rollout of one 40 ms period':34s} {'ms':>8s} {'x no sensors':>14s}")
     for name, values in timings.items():
-        ms = statistics.median(values) * 1e3
-        print(f"{name:34s} {ms:8.3f} {ms / base:14.3f}")
+        print(f"{name:34s} {statistics.median(values) * 1e3:8.3f} {ratio[name]:14.3f}")
     read = statistics.median(classify) * 1e3
-    sensors = statistics.median(timings["per-agent sensors (as built)"]) * 1e3 - base
     print(f"{'classification in Python':34s} {read:8.3f}")
-    print(f"contact reading (sensors + classification) / physics: {(sensors + read) / base:.3f} (target at most 0.10)")
+    cost = ratio["per-agent sensors (as built)"] - 1.0 + read / base
+    print(f"contact reading (sensors + classification) / physics: {cost:.3f} (target at most 0.10)")
+    print("x no sensors: median over the periods of each period's ratio (the models ran back to back)")
 
 
 if __name__ == "__main__":

@@ -2,8 +2,9 @@
 ``sim.movers[k]`` (any mover; free movers take commands of their own).
 
 A handle owns its controller state (the set-point channel, the mode, raw mover control), its commands, which
-are projected so that every 1 ms set-point on the way keeps the movers on the tiles and apart, and its
-measurements, including the proprioceptive observation. Handles know nothing of rewards or tasks.
+are projected so that every 1 ms set-point on the way keeps the movers on the tiles, out of obstacles and apart
+(:mod:`magbot_rl.control.safety`), and its measurements, including the proprioceptive observation. Handles know
+nothing of rewards or tasks.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 
 from magbot_rl.control.planner import ChannelKind, Channels, plan_period
 from magbot_rl.control.safety import first_unsafe_step, stop_is_clear
-from magbot_rl.model.constants import GEOMETRY, MOVER
+from magbot_rl.model.constants import GEOMETRY
 from magbot_rl.model.kinematics import (
     MOVER_FIELDS,
     POSE_FIELDS,
@@ -57,10 +58,6 @@ class CommandReport:
     refused: bool = False
     mode_refused: bool = False
     strain_m: float = 0.0
-
-
-def _mover_half_m(margin_m: float) -> float:
-    return MOVER.mover_size_m / 2 + margin_m
 
 
 class Mover:
