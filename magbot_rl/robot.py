@@ -50,8 +50,10 @@ class CommandReport:
 
     ``projection``: how far the request was moved to be safe and reachable (norm of the pose change in m and
     rad; for mover commands the strain below), plus 1 where a requested mode switch was refused. ``refused``:
-    nothing of the request could be taken and the robot holds its target. ``strain_m``: for mover commands, how
-    far the proposed movers are from a pose the linkage can take (planar m plus 0.01 m per rad of yaw).
+    nothing of the request could be taken: the target is the current set-point (the robot stops there).
+    ``mode_refused``: an explicitly requested mode switch could not get through the top height this time.
+    ``strain_m``: for mover commands, how far the proposed movers are from the ones commanded (norm over the
+    three movers of the planar error in m, plus 0.01 m per rad of yaw error).
     """
 
     projection: float = 0.0
@@ -174,7 +176,7 @@ class MagBot:
         arguments = sim.limits, sim.control_period_s, sim.steps_per_period
         channel.target[0] = self._target
         q_sub, movers = plan_period(channel, *arguments)
-        checks = sim._plan_checks
+        checks = sim._period_checks(1, saved[0][0], movers[0, 0], channel.constants)
         if first_unsafe_step(1, q_sub[:, 0], movers[1:, 0], channel.constants, *checks) < 0 and stop_is_clear(
             channel, 0, sim.limits, sim.control_period_s, checks
         ):
@@ -200,7 +202,8 @@ class MagBot:
         if self._raw:
             self._resume_pose_control()
         sim, channel = self._sim, self._channel
-        mode = self._mode if single_track is None else bool(single_track)
+        requested = single_track is not None
+        mode = bool(single_track) if requested else self._mode
         request = pose.copy()
         request[3] = min(max(request[3], GEOMETRY.alpha_min_rad), GEOMETRY.alpha_max_rad)
         request[6] = min(max(request[6], 0.0), GEOMETRY.finger_opening_max_m)
@@ -209,8 +212,11 @@ class MagBot:
         fraction = sim._segment_fraction(1, start, target)
         accepted = start + fraction * (target - start)
         self._set_target(accepted)
-        self._mode = bool(accepted[2] < 0.0 or (accepted[2] == 0.0 and mode))
-        mode_refused = self._mode != mode
+        accepted_mode = bool(accepted[2] < 0.0 or (accepted[2] == 0.0 and mode))
+        # A refused request falls back to the mode the target is in; without a request a switch under way goes on
+        # being aimed for, even where this command's way stops short of the top height.
+        mode_refused = requested and accepted_mode != mode
+        self._mode = accepted_mode if requested else mode
         projection = float(np.linalg.norm(pose - self._target_pose)) + float(mode_refused)
         return CommandReport(projection, fraction == 0.0 and bool(np.any(target != start)), mode_refused)
 
@@ -226,6 +232,8 @@ class MagBot:
         targets = require_finite(targets, "targets", MOVER_FIELDS)
         if targets.shape != (3, 3):
             raise ValueError(f"targets must have shape (3, 3) (movers 1..3 x (x, y, gamma)), got {targets.shape}")
+        if self._raw:  # the heading and mode to project with are where the movers are now
+            self._resume_pose_control()
         pose, mode = self._nearest_linkage_pose(targets)
         report = self.command_gripper(pose, mode)
         strain = _strain_m(targets, self.mover_targets())
@@ -304,8 +312,9 @@ class MagBot:
         return self._sim.data.qfrc_actuator[self._sim._index.mover_dof[self._rows]].copy()
 
     def strain_m(self) -> float:
-        """How far its measured movers are from where the linkage puts them for the measured gripper pose
-        (largest planar distance plus 0.01 m per rad of yaw, m): near 0 when the chain is closed and tracking."""
+        """How far its measured movers are from where the linkage puts them for the measured gripper pose (norm
+        over the three movers of the planar distance, plus 0.01 m per rad of yaw, m): near 0 when the chain is
+        closed."""
         measured = self.mover_poses()[:, [0, 1, 5]]
         linkage = inverse_kinematics(self._clipped_pose(), self._sim.scene.z_m, self.single_track())
         return _strain_m(measured, linkage)

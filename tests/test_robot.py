@@ -167,3 +167,42 @@ def test_contact_reading_needs_a_sensor_per_agent_not_per_pair():
     a, b = sim.movers[12], sim.movers[13]
     seen = _drive(sim, lambda: (a.command(b.pose()[[0, 1, 5]]), b.command(a.pose()[[0, 1, 5]])), 20)
     assert seen.mover_mover == ((12, 13),) and not seen.magbot_movers
+
+
+def test_a_free_mover_recommanded_every_period_towards_the_edge_stays_on_the_tiles():
+    """At 2 m/s towards the layout's edge, each period sent a little further along it: every straight command is on
+    the tiles, but only braking checked ahead stops the mover in time."""
+    sim = Simulation(SceneConfig(magbots=(), free_movers=((0.2, 0.2, 0.0),)))
+    mover, edge_x = sim.movers[0], 0.96 - MOVER.mover_size_m / 2
+    seen = sim.step(0)
+    for _ in range(40):
+        mover.command(np.array([min(mover.setpoint()[0] + 0.3, edge_x - sim.workspace_margin_m), 0.6, 0.0]))
+        seen = seen.union(sim.step())
+        assert sim.scene.layout.footprints_on_tiles(sim.last_mover_setpoints()[:, 0]).all()
+    assert not seen.mover_off_tiles
+    assert mover.pose()[0] > edge_x - 0.01  # it got there, not stuck far away
+
+
+def test_a_magbot_started_inside_the_margin_of_an_edge_can_still_move_away():
+    start = np.array([0.48, 0.36, 0.38, 0.0, 0.0, 0.0, 0.01])
+    start[0] += MOVER.mover_size_m / 2 + 0.0005 - inverse_kinematics(start)[0, 0]  # mover 1 0.5 mm from x = 0
+    sim = Simulation(SceneConfig(magbots=(MagBotConfig(tuple(start)),)))
+    magbot = sim.magbots[0]
+    report = magbot.command_gripper(start + [0.05, 0, 0, 0, 0, 0, 0])
+    assert report.projection < 1e-9
+    sim.step(25)
+    assert magbot.gripper_pose()[0] - start[0] == pytest.approx(0.05, abs=1e-3)
+
+
+def test_a_command_without_a_mode_does_not_cancel_a_switch_under_way():
+    sim = Simulation()
+    magbot = sim.magbots[0]
+    pose = magbot.gripper_target()
+    magbot.command_gripper(pose, single_track=True)
+    sim.step()
+    assert magbot.switching_mode()
+    for _ in range(60):
+        report = magbot.command_gripper(magbot.gripper_target())  # no mode asked for: the switch goes on
+        assert not report.mode_refused
+        sim.step()
+    assert magbot.single_track() and not magbot.switching_mode()

@@ -228,10 +228,6 @@ class Channels:
         """Rows of the channel's map: movers, and for a MagBot the platform's height as a fourth."""
         return 4 if self.kind == ChannelKind.MAGBOT else 1
 
-    def invalidate(self) -> None:
-        """Forget the carried linearisation after q or v changed from outside."""
-        self.jacobians = self.bends = None
-
 
 def plan_period(
     channels: Channels, limits: MotionLimits, period_s: float, n_substeps: int

@@ -30,7 +30,7 @@ def _movers_clear(movers, half, extent, holes, obstacles, own_overlap) -> bool:
     tile_half, size_x, size_y = extent[0], extent[1], extent[2]
     for k in range(movers.shape[0]):
         x, y, yaw = movers[k, 0], movers[k, 1], movers[k, 2]
-        if tile_half >= 0.0 and not footprint_clear(x, y, yaw, half, tile_half, size_x, size_y, holes):
+        if tile_half >= 0.0 and not footprint_clear(x, y, yaw, half, size_x, size_y, holes):
             return False
         if not clear_of_boxes(x, y, yaw, half, obstacles):
             return False
@@ -74,7 +74,8 @@ def segment_fraction(kind, start, end, constants, z_m, pad, clearance, half, ext
     ``kind`` 0: one mover's (x, y, gamma); 1: a MagBot's linkage coordinates (its three movers apart, the pads
     clear of the tiles). ``obstacles`` (B, 4): static rectangles no mover may enter. ``start`` itself is taken
     as given. The points are spaced so that no footprint corner (at ``half * sqrt(2)`` from its centre) moves
-    more than ``corner_step_m`` between two of them. A first pass eight times coarser, with every footprint grown
+    more than twice ``corner_step_m`` between two of them (the spacing starts at ``corner_step_m`` from the ends
+    and halves where a step is longer than that). A first pass eight times coarser, with every footprint grown
     by the step that led to it (which covers the way there), settles most commands at an eighth of the cost.
     """
     arguments = (kind, start, end, constants, z_m, pad, clearance, half, extent, holes, obstacles)
@@ -146,12 +147,13 @@ def first_unsafe_step(kind, q_sub, movers, constants, z_m, pad, clearance, half,
 
 
 @numba.njit(cache=True)
-def _stop_kernel(kind, q, v, constants, limits, period_s, lower, upper, jacobians, bends, n_samples, max_periods,
-                 z_m, pad, clearance, half, extent, holes, obstacles) -> bool:  # fmt: skip
+def _stop_kernel(kind, q, v, constants, limits, period_s, lower, upper, jacobians, bends, n_samples, grown,
+                 max_periods, z_m, pad, clearance, half, extent, holes, obstacles) -> bool:  # fmt: skip
     """Brake to a halt at ``q``, period by period as the planner does, checking ``n_samples`` points a period.
-    The planner's path does not depend on how many points it is sampled at; between two samples every footprint
-    is grown by the largest move of a point of it from one sample to the next, and the pads are kept higher by
-    the most they fell from one sample to the next, so the check covers the whole path."""
+    The planner's path does not depend on how many points it is sampled at. With ``grown``, between two samples
+    every footprint is grown by the largest move of a point of it from one sample to the next, and the pads are
+    kept higher by the most they fell from one sample to the next, so that a coarse check covers the whole path;
+    without, the samples are checked as they are (as the planned period's own 1 ms set-points are)."""
     n_coords, n_movers = q.shape[1], jacobians.shape[1]
     q, v, target = q.copy(), v.copy(), q.copy()
     jacobians, bends = jacobians.copy(), bends.copy()
@@ -170,6 +172,8 @@ def _stop_kernel(kind, q, v, constants, limits, period_s, lower, upper, jacobian
             if kind == 1:
                 previous, lowest = lowest, _pads_lowest(q_sub[s, 0], constants, z_m, pad)
                 sink = max(sink, previous - lowest)
+        if not grown:
+            grow, sink = 0.0, 0.0
         checks = (z_m, pad, clearance + sink, half + grow, extent, holes, obstacles)
         if first_unsafe_step(kind, q_sub[:, 0], movers[1:, 0, :3], constants, *checks) >= 0:
             return False
@@ -184,16 +188,20 @@ def _stop_kernel(kind, q, v, constants, limits, period_s, lower, upper, jacobian
 
 
 def stop_is_clear(channels: Channels, row: int, limits: MotionLimits, period_s: float, checks: tuple,
-                  max_periods: int = 50, samples: tuple[int, ...] = (8, 40)) -> bool:  # fmt: skip
+                  max_periods: int = 50, samples: tuple[int, int] = (8, 40)) -> bool:  # fmt: skip
     """Whether braking channel ``row`` to a halt at its current set-point (the planner heading back to it from
     where its speed carries it) keeps every 1 ms set-point safe, within ``max_periods`` periods. ``checks``:
     (z_m, pad dimensions, clearance, half mover edge, tile extent, holes, obstacles), as :func:`first_unsafe_step`.
-    The path is checked at ``samples[0]`` points a period (see :func:`_stop_kernel`), and where that coarse check
-    fails (near an edge, the footprints it grows between samples matter), at each of ``samples[1]``."""
+    The path is checked at ``samples[0]`` points a period with grown footprints (see :func:`_stop_kernel`), and
+    where that coarse check fails (near an edge, where the growth matters), at ``samples[1]`` points as they are
+    (one a physics step: the standard the planned period itself is held to)."""
     if not channels.v[row].any():
         return True
     arguments = (
         int(channels.kind), channels.q[row : row + 1], channels.v[row : row + 1], channels.constants, limits.array,
         period_s, channels.lower, channels.upper, channels.jacobians[row : row + 1], channels.bends[row : row + 1],
     )  # fmt: skip
-    return any(_stop_kernel(*arguments, n, max_periods, *checks) for n in samples)
+    coarse, fine = samples
+    return _stop_kernel(*arguments, coarse, True, max_periods, *checks) or _stop_kernel(
+        *arguments, fine, False, max_periods, *checks
+    )

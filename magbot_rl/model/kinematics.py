@@ -2,7 +2,7 @@
 
 The IK, its inverse and the workspace check run as compiled (numba) kernels over the batch: they run at every
 control step, where NumPy's per-call overhead on one pose would cost more than the arithmetic. The one compiled
-IK, :func:`ik_point`, also serves the set-point generator.
+IK, :func:`ik_linkage_point` (in the planner's linkage coordinates), also serves the set-point planner.
 
 A gripper pose is ``(x, y, z, alpha, beta, gamma, finger_opening)`` in metres and radians; mover commands are
 ``(x, y, gamma)`` per mover, movers 1..3 in that order. Yaw angles are multi-turn: they are never wrapped.
@@ -389,7 +389,7 @@ def _pose_flags(pose, sign, z_m, constants, limits, half, extent, holes, q, move
             flags |= _OVERLAP
     if tile_half >= 0.0:
         for k in range(3):
-            if not footprint_clear(movers[k, 0], movers[k, 1], movers[k, 2], half, tile_half, size_x, size_y, holes):
+            if not footprint_clear(movers[k, 0], movers[k, 1], movers[k, 2], half, size_x, size_y, holes):
                 flags |= _OFF_TILES
                 break
     return flags

@@ -73,8 +73,8 @@ class TileLayout:
             raise ValueError(f"poses must have shape (..., 3) of x, y, yaw, got {poses.shape}")
         flat = np.ascontiguousarray(poses).reshape(-1, 3)
         out = np.empty(len(flat), dtype=bool)
-        tile_half, size_x, size_y = self.extent_m
-        _footprints_kernel(flat, size_m / 2, tile_half, size_x, size_y, self.holes_m, out)
+        _, size_x, size_y = self.extent_m
+        _footprints_kernel(flat, size_m / 2, size_x, size_y, self.holes_m, out)
         return out.reshape(poses.shape[:-1])
 
 
@@ -101,7 +101,7 @@ def clear_of_boxes(x, y, yaw, half, boxes) -> bool:
 
 
 @numba.njit(cache=True)
-def footprint_clear(x, y, yaw, half, tile_half, size_x, size_y, holes) -> bool:
+def footprint_clear(x, y, yaw, half, size_x, size_y, holes) -> bool:
     """Whether one square footprint (centre x, y, yaw, half edge ``half``) lies wholly on the tiles of a grid of
     extent size_x, size_y with holes ``holes`` (H, 4) (centre, half sizes, as :func:`clear_of_boxes` takes them);
     compiled, for use inside other kernels."""
@@ -113,9 +113,9 @@ def footprint_clear(x, y, yaw, half, tile_half, size_x, size_y, holes) -> bool:
 
 
 @numba.njit(cache=True)
-def _footprints_kernel(poses, half, tile_half, size_x, size_y, holes, out):
+def _footprints_kernel(poses, half, size_x, size_y, holes, out):
     for i in range(poses.shape[0]):
-        out[i] = footprint_clear(poses[i, 0], poses[i, 1], poses[i, 2], half, tile_half, size_x, size_y, holes)
+        out[i] = footprint_clear(poses[i, 0], poses[i, 1], poses[i, 2], half, size_x, size_y, holes)
 
 
 @numba.njit(cache=True)

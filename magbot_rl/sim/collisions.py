@@ -36,7 +36,7 @@ class Collisions:
     mover_off_tiles: tuple[int, ...] = ()  # k: its footprint left the tiles
     mover_objects: tuple[tuple[int, str], ...] = ()  # (k, object)
     magbot_tiles: tuple[int, ...] = ()  # b: any part of it touched the tiles
-    magbot_objects: tuple[tuple[int, str], ...] = ()  # (b, object), a cube its pads grip excepted
+    magbot_objects: tuple[tuple[int, str], ...] = ()  # (b, object); its pads touching a cube are a grasp, not this
     magbot_magbot: tuple[tuple[int, int], ...] = ()  # (b1, b2), b1 < b2
     magbot_movers: tuple[tuple[int, int], ...] = ()  # (b, k): a mover other than its own three
 
@@ -128,18 +128,18 @@ class ContactClassifier:
 
     def flagged_steps(self, sensors: np.ndarray) -> np.ndarray:
         """Steps ``(S,)`` at which an agent touched something other than a cube its pads grip, each the first of a
-        run with the same agents touching."""
+        run in which every agent's number of such contacts stays the same (a new partner shows as one more)."""
         if not sensors[:, self._agent_adr].any():  # nothing touched any agent: the common case
             return np.zeros(0, dtype=int)
-        touching = sensors[:, self.mover_adr] > 0
+        counts = sensors[:, self.mover_adr]
         if len(self.magbot_adr):
             grips = sensors[:, self.grasp_adr].reshape(len(sensors), len(self.magbot_adr), -1).sum(-1)
-            touching = np.concatenate([touching, sensors[:, self.magbot_adr] - grips > 0], axis=1)
-        active = touching.any(axis=1)
+            counts = np.concatenate([counts, sensors[:, self.magbot_adr] - grips], axis=1)
+        active = (counts > 0).any(axis=1)
         if not active.any():
             return np.zeros(0, dtype=int)
         changed = np.ones(len(sensors), dtype=bool)
-        changed[1:] = (touching[1:] != touching[:-1]).any(axis=1)
+        changed[1:] = (counts[1:] != counts[:-1]).any(axis=1)
         return np.flatnonzero(active & changed)
 
     def classify(self, state: np.ndarray, state_spec: int) -> dict[str, set]:

@@ -16,7 +16,7 @@ import numpy as np
 from mujoco import rollout
 
 from magbot_rl.control.planner import ChannelKind, Channels, MotionLimits, plan_period
-from magbot_rl.control.safety import CORNER_STEP_M, first_unsafe_step, segment_fraction
+from magbot_rl.control.safety import CORNER_STEP_M, first_unsafe_step, segment_fraction, stop_is_clear
 from magbot_rl.model.constants import CUBE_HALF_M, GEOMETRY, MOVER
 from magbot_rl.model.kinematics import (
     MOVER_FIELDS,
@@ -113,13 +113,11 @@ class Simulation:
         self._tile_arguments = (self.scene.layout.extent_m, self.scene.layout.holes_m, self._obstacles)
         # What planned set-points are checked with: z_m, pads, clearance, half mover edge, tiles, holes, obstacles.
         plan_half_m = MOVER.mover_size_m / 2 + _PLAN_MARGIN_SHARE * margin
-        self._plan_checks = (
-            self.scene.z_m,
-            pad_dimensions(),
-            GEOMETRY.tile_clearance_m,
-            plan_half_m,
-            *self._tile_arguments,
-        )
+        pads = pad_dimensions()
+        self._plan_checks = (self.scene.z_m, pads, GEOMETRY.tile_clearance_m, plan_half_m, *self._tile_arguments)
+        # For a period that starts where those already fail (a start within the margin of an edge): the physical
+        # footprints and no clearance, so that the robot can still move away.
+        self._relaxed_checks = (self.scene.z_m, pads, 0.0, MOVER.mover_size_m / 2, *self._tile_arguments)
         self.model = build_model(self.scene)
         self.data = mujoco.MjData(self.model)
         steps = control_period_s / self.model.opt.timestep
@@ -159,7 +157,7 @@ class Simulation:
         randomize: bool = False,
         free_movers: np.ndarray | None = None,
     ) -> None:
-        """Put every body back at its start and stop all motion.
+        """Put every robot and cube back at its start and stop all motion (pedestals stay where they were moved).
 
         ``seed`` reseeds :attr:`rng`; ``magbot_poses`` ``(n_magbots, 7)`` overrides the scene's start poses;
         ``randomize`` draws them instead from the reachable workspace with :attr:`rng` (modes as configured);
@@ -209,13 +207,20 @@ class Simulation:
         # One set-point channel per mover (its own x, y, gamma); a MagBot's follow its MagBot's plan unless it
         # takes raw mover commands.
         self._mover_channels = Channels(
-            ChannelKind.MOVER, movers.copy(), np.zeros_like(movers), movers.copy(), -_UNBOUNDED, _UNBOUNDED,
-            jacobians=np.tile(np.eye(3), (len(movers), 1, 1, 1)), bends=np.zeros(len(movers)),
+            ChannelKind.MOVER,
+            movers.copy(),
+            np.zeros_like(movers),
+            movers.copy(),
+            -_UNBOUNDED,
+            _UNBOUNDED,
+            jacobians=np.tile(np.eye(3), (len(movers), 1, 1, 1)),
+            bends=np.zeros(len(movers)),
         )  # a mover's map is the identity: its Jacobian is the unit matrix, its bend 0, wherever it is
         for magbot, pose, mode in zip(self.magbots, poses, modes):
             magbot._reset(pose, bool(mode))
             magbot.braking_periods = 0
         self._unchecked_movers = np.zeros(len(movers), dtype=bool)  # free movers under raw (unsafe) commands
+        self._mover_fallback = movers.copy()  # where each free mover brakes to when its way is not clear
         self._mover_q = movers.copy()
         self._last_plan = np.repeat(movers[None], self.steps_per_period + 1, axis=0)
         self._hold_controls()
@@ -230,6 +235,13 @@ class Simulation:
             ctrl[act[:, [0, 1, 5]]] = self._mover_q
             ctrl[act[:, 2]] = self.scene.z_m  # flight altitude and level movers never change
             ctrl[act[:, 3]] = ctrl[act[:, 4]] = 0.0
+
+    def _period_checks(self, kind: int, start: np.ndarray, start_movers: np.ndarray, constants: np.ndarray) -> tuple:
+        """The checks for a planned period from ``start`` (channel coordinates, movers ``(M, 3)``): the plan's,
+        or, where the start already breaks them, the relaxed ones."""
+        if first_unsafe_step(kind, start[None], start_movers[None], constants, *self._plan_checks) < 0:
+            return self._plan_checks
+        return self._relaxed_checks
 
     def _segment_fraction(self, kind: int, start: np.ndarray, end: np.ndarray) -> float:
         """How far along the straight path from ``start`` to ``end`` (channel coordinates) every point is safe,
@@ -266,8 +278,9 @@ class Simulation:
         return plan
 
     def _plan_movers(self, rows: np.ndarray) -> np.ndarray:
-        """Plan the mover channels of ``rows`` (bool, n_movers) ``(steps + 1, rows, 3)``; a free mover whose plan
-        would leave the tiles or enter an obstacle brakes instead (unless it took a raw command)."""
+        """Plan the mover channels of ``rows`` (bool, n_movers) ``(steps + 1, rows, 3)``. A free mover's period is
+        taken, as a MagBot's is, only where its set-points and braking to a halt after it are clean; otherwise it
+        carries on along its last checked braking path (raw commands are not checked)."""
         channels, index = self._mover_channels, np.flatnonzero(rows)
         part = Channels(
             ChannelKind.MOVER, channels.q[index], channels.v[index], channels.target[index], channels.lower,
@@ -277,16 +290,21 @@ class Simulation:
         arguments = self.limits, self.control_period_s, self.steps_per_period
         movers = plan_period(part, *arguments)[1][:, :, 0]
         checked = (index >= 3 * len(self.magbots)) & ~self._unchecked_movers[index]
-        unsafe = [
-            i for i in np.flatnonzero(checked)
-            if first_unsafe_step(0, movers[1:, i], movers[1:, i : i + 1], channels.constants, *self._plan_checks) >= 0
-        ]  # fmt: skip
+        unsafe = []
+        for i in range(len(index)):
+            if checked[i]:
+                checks = self._period_checks(0, movers[0, i], movers[0, i : i + 1], channels.constants)
+                clean = first_unsafe_step(0, movers[1:, i], movers[1:, i : i + 1], channels.constants, *checks) < 0
+                if not (clean and stop_is_clear(part, i, self.limits, self.control_period_s, checks)):
+                    unsafe.append(i)
+                    continue
+            self._mover_fallback[index[i]] = part.q[i]
         if unsafe:
             part.q, part.v, part.jacobians, part.bends = saved
-            part.target[unsafe] = part.q[unsafe]
-            channels.target[index[unsafe]] = part.q[unsafe]
+            part.target[unsafe] = self._mover_fallback[index[unsafe]]
             movers = plan_period(part, *arguments)[1][:, :, 0]
         channels.q[index], channels.v[index] = part.q, part.v
+        channels.jacobians[index], channels.bends[index] = part.jacobians, part.bends
         return movers
 
     def _fill_controls(self, plan: np.ndarray) -> None:
