@@ -56,7 +56,7 @@ class ChannelKind(enum.IntEnum):
     """How a channel's coordinates map to mover set-points."""
 
     MOVER = 0  # (x, y, gamma) of one mover, the identity
-    MAGBOT = 1  # platform coordinates of one MagBot -> its three movers through the IK
+    MAGBOT = 1  # linkage coordinates of one MagBot -> its three movers through the IK (and its platform height)
 
 
 @numba.njit(cache=True)
