@@ -63,7 +63,7 @@ def soak(env_id: str, mode: str, steps: int, seed: int = 0) -> dict:
                 observation, reward, terminated, truncated, info = env.step(
                     _action(policy, step, env.action_space, finger, rng)
                 )
-            except Exception as error:  # noqa: BLE001 - counting every kind is the point
+            except Exception as error:  # counting every kind of failure is the point of a soak
                 counts[f"exception {type(error).__name__}: {error}"[:160]] += 1
                 env.reset(seed=seed + episode)
                 episode += 1
