@@ -88,16 +88,20 @@ def soak(env_id: str, mode: str, steps: int, seed: int = 0) -> dict:
                     counts["off_tiles_tracking"] += 1
             if terminated or truncated:
                 touched = set()
-                counts["warnings"] += sum(sim.warnings().values())
-                counts["braking_periods"] += sum(m.braking_periods for m in sim.magbots)
+                _count_episode(counts, sim)
                 env.reset(seed=seed + episode)
                 episode += 1
-        counts["warnings"] += sum(sim.warnings().values())
-        counts["braking_periods"] += sum(m.braking_periods for m in sim.magbots)
+        _count_episode(counts, sim)
     counts["episodes"] = episode
     wall = time.perf_counter() - start
     env.close()
     return {"env": env_id, "mode": mode, "wall_s": wall, "counts": dict(counts), "collisions": dict(collisions)}
+
+
+def _count_episode(counts: Counter, sim) -> None:
+    """Add what an episode's simulation kept since its reset: MuJoCo warnings and braking periods."""
+    counts["warnings"] += sum(sim.warnings().values())
+    counts["braking_periods"] += sum(m.braking_periods for m in sim.magbots)
 
 
 def _touched_movers(sim) -> set[int]:

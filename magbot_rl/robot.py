@@ -15,15 +15,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from magbot_rl.control.planner import ChannelKind, Channels, plan_period
-from magbot_rl.control.safety import first_unsafe_step, stop_is_clear
+from magbot_rl.control.planner import ChannelKind, Channels
 from magbot_rl.model.constants import GEOMETRY
 from magbot_rl.model.kinematics import (
     MOVER_FIELDS,
     POSE_FIELDS,
     forward_kinematics,
     from_linkage_coordinates,
-    inverse_kinematics,
     mover_distances,
     movers_from_linkage_coordinates,
     require_finite,
@@ -96,12 +94,9 @@ class Mover:
             )
         target = require_finite(target, "target", MOVER_FIELDS).reshape(3)
         sim, channels = self._sim, self._sim._mover_channels
-        start = channels.q[self.index]
-        fraction = sim._segment_fraction(0, start, target)
-        accepted = start + fraction * (target - start)
+        accepted, refused = sim._shortened(0, channels.q[self.index], target)
         channels.target[self.index] = accepted
         sim._unchecked_movers[self.index] = False
-        refused = fraction == 0.0 and bool(np.any(target != start))
         return CommandReport(float(np.linalg.norm(target - accepted)), refused)
 
     def command_unsafe(self, target: np.ndarray) -> None:
@@ -138,7 +133,7 @@ class MagBot:
             LINKAGE_UPPER,
         )  # fmt: skip
         self._set_target(coords.copy())
-        self._fallback = coords.copy()  # where it brakes to when the way to the target is not clear
+        self._fallback = coords[None].copy()  # (1, 7) where it brakes to when the way to the target is not clear
         self._mode = bool(single_track)  # mode of the target
         self._raw = False  # driven by raw mover commands
 
@@ -166,26 +161,13 @@ class MagBot:
     def _plan_period(self) -> np.ndarray | None:
         """Mover set-points of the next period ``(steps + 1, 3, 3)``, checked at every step; None when raw.
 
-        The period towards the target is taken only where its set-points and those of braking to a halt after it
-        are safe (the planner cuts corners where a target changed direction); it then becomes the fallback.
-        Otherwise the robot carries on along the fallback: braking, a path already checked."""
+        The period towards the target is taken only where it and braking to a halt after it are clean; otherwise
+        the MagBot carries on along the braking path checked before (``Simulation._plan_checked``)."""
         if self._raw:
             return None
-        sim, channel = self._sim, self._channel
-        saved = channel.q.copy(), channel.v.copy(), _copy(channel.jacobians), _copy(channel.bends)
-        arguments = sim.limits, sim.control_period_s, sim.steps_per_period
-        channel.target[0] = self._target
-        q_sub, movers = plan_period(channel, *arguments)
-        checks = sim._period_checks(1, saved[0][0], movers[0, 0], channel.constants)
-        if first_unsafe_step(1, q_sub[:, 0], movers[1:, 0], channel.constants, *checks) < 0 and stop_is_clear(
-            channel, 0, sim.limits, sim.control_period_s, checks
-        ):
-            self._fallback = channel.q[0].copy()
-            return movers[:, 0]
-        channel.q, channel.v, channel.jacobians, channel.bends = saved
-        channel.target[0] = self._fallback
-        _, movers = plan_period(channel, *arguments)
-        self.braking_periods += 1
+        self._channel.target[0] = self._target
+        movers, braked = self._sim._plan_checked(self._channel, self._fallback, np.ones(1, dtype=bool))
+        self.braking_periods += braked
         return movers[:, 0]
 
     # ------------------------------------------------------------------ commands
@@ -208,9 +190,7 @@ class MagBot:
         request[3] = min(max(request[3], GEOMETRY.alpha_min_rad), GEOMETRY.alpha_max_rad)
         request[6] = min(max(request[6], 0.0), GEOMETRY.finger_opening_max_m)
         target = to_linkage_coordinates(request, mode, sim.scene.z_m)
-        start = channel.q[0]
-        fraction = sim._segment_fraction(1, start, target)
-        accepted = start + fraction * (target - start)
+        accepted, refused = sim._shortened(1, channel.q[0], target)
         self._set_target(accepted)
         accepted_mode = bool(accepted[2] < 0.0 or (accepted[2] == 0.0 and mode))
         # A refused request falls back to the mode the target is in; without a request a switch under way goes on
@@ -218,7 +198,7 @@ class MagBot:
         mode_refused = requested and accepted_mode != mode
         self._mode = accepted_mode if requested else mode
         projection = float(np.linalg.norm(pose - self._target_pose)) + float(mode_refused)
-        return CommandReport(projection, fraction == 0.0 and bool(np.any(target != start)), mode_refused)
+        return CommandReport(projection, refused, mode_refused)
 
     def command_movers(self, targets: np.ndarray) -> CommandReport:
         """Send its three movers towards (x, y, gamma) targets ``(3, 3)``, projected jointly onto the linkage.
@@ -316,15 +296,8 @@ class MagBot:
         over the three movers of the planar distance, plus 0.01 m per rad of yaw, m): near 0 when the chain is
         closed."""
         measured = self.mover_poses()[:, [0, 1, 5]]
-        linkage = inverse_kinematics(self._clipped_pose(), self._sim.scene.z_m, self.single_track())
-        return _strain_m(measured, linkage)
-
-    def _clipped_pose(self) -> np.ndarray:
-        pose = self.gripper_pose()
-        z_p = pose[2] - GEOMETRY.n * math.cos(pose[3]) - self._sim.scene.z_m
-        z_p = min(max(z_p, GEOMETRY.z_p_min), GEOMETRY.z_p_max)
-        pose[2] = z_p + GEOMETRY.n * math.cos(pose[3]) + self._sim.scene.z_m
-        return pose
+        coords = to_linkage_coordinates(self.gripper_pose(), self.single_track(), self._sim.scene.z_m)  # z_p clipped
+        return _strain_m(measured, movers_from_linkage_coordinates(coords))
 
     def gripper_pose(self) -> np.ndarray:
         """Gripper pose measured in the model ``(7,)``: the site between the pads, its orientation, the opening.
@@ -393,10 +366,6 @@ class MagBot:
             [[size_x + 0.5, size_y + 0.5, 0.6], np.ones(6), [0.02], 10 * np.ones(6), np.ones(12), [1.0]]
         )  # fmt: skip
         return low, high
-
-
-def _copy(array: np.ndarray | None) -> np.ndarray | None:
-    return None if array is None else array.copy()
 
 
 def _strain_m(proposed: np.ndarray, feasible: np.ndarray) -> float:

@@ -16,8 +16,8 @@ import math
 import numba
 import numpy as np
 
-from magbot_rl.control.planner import Channels, MotionLimits, _plan_kernel
-from magbot_rl.model.kinematics import ik_linkage_point, pads_lowest_z
+from magbot_rl.control.planner import Channels, MotionLimits, _map_point, _plan_kernel
+from magbot_rl.model.kinematics import pads_lowest_z
 from magbot_rl.model.layout import clear_of_boxes, footprint_clear, square_pair_overlaps
 
 CORNER_STEP_M = 0.0005  # largest move of a footprint corner between two checked points of a command's path
@@ -43,14 +43,6 @@ def _movers_clear(movers, half, extent, holes, obstacles, own_overlap) -> bool:
                 ):
                     return False
     return True
-
-
-@numba.njit(cache=True)
-def _map(kind, q, constants, out):
-    if kind == 0:
-        out[0, 0], out[0, 1], out[0, 2] = q[0], q[1], q[2]
-    else:
-        ik_linkage_point(q, constants, out)
 
 
 @numba.njit(cache=True)
@@ -90,8 +82,8 @@ def _scan(kind, start, end, constants, z_m, pad, clearance, half, extent, holes,
     pads kept higher by how far they fell on it, so that the whole way between points is covered."""
     n_movers = 1 if kind == 0 else 3
     a, b = np.empty((n_movers, 3)), np.empty((n_movers, 3))
-    _map(kind, start, constants, a)
-    _map(kind, end, constants, b)
+    _map_point(kind, start, constants, a)
+    _map_point(kind, end, constants, b)
     radius = half * math.sqrt(2.0)
     # A first estimate of the spacing from the ends, refined by the largest step actually seen on the way.
     largest = 0.0
@@ -109,7 +101,7 @@ def _scan(kind, start, end, constants, z_m, pad, clearance, half, extent, holes,
         t = i / n_points
         for d in range(start.shape[0]):
             point[d] = start[d] + t * (end[d] - start[d])
-        _map(kind, point, constants, movers)
+        _map_point(kind, point, constants, movers)
         step = 0.0
         for k in range(n_movers):
             move = math.hypot(movers[k, 0] - previous[k, 0], movers[k, 1] - previous[k, 1])

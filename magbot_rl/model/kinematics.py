@@ -112,15 +112,6 @@ def linkage_angle(z_p: float, sign: float, constants: np.ndarray) -> float:
 
 
 @numba.njit(cache=True)
-def ik_point(q: np.ndarray, sign: float, constants: np.ndarray, out: np.ndarray) -> None:
-    """Mover set-points ``out`` (3, 3) of platform coordinates ``q`` (7,) (z replaced by z_p), ``sign`` -1 for
-    single-track: :func:`ik_linkage_point` at theta of z_p (the height clipped at the top)."""
-    linkage = q.copy()
-    linkage[2] = linkage_angle(q[2], sign, constants)
-    ik_linkage_point(linkage, constants, out)
-
-
-@numba.njit(cache=True)
 def _ik_kernel(coords, constants, out):
     for i in range(coords.shape[0]):
         ik_linkage_point(coords[i], constants, out[i])
@@ -380,8 +371,8 @@ def _pose_flags(pose, sign, z_m, constants, limits, half, extent, holes, q, move
         flags |= _TOO_LOW
     # Mover checks at the platform height clipped into range: where the movers of such a pose would go.
     q[:] = pose
-    q[2] = min(max(z_p, zp_min), zp_max)
-    ik_point(q, sign, constants, movers)
+    q[2] = linkage_angle(min(max(z_p, zp_min), zp_max), sign, constants)
+    ik_linkage_point(q, constants, movers)
     for a, b in ((0, 1), (0, 2), (1, 2)):
         dx, dy = movers[b, 0] - movers[a, 0], movers[b, 1] - movers[a, 1]
         # Centres further apart than two half-diagonals never overlap: skip the exact test.

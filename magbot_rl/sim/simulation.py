@@ -83,6 +83,10 @@ def _build_index(model: mujoco.MjModel, config: SceneConfig) -> _Index:
     return index
 
 
+def _copy(array: np.ndarray | None) -> np.ndarray | None:
+    return None if array is None else array.copy()
+
+
 class Simulation:
     """Gripper MagBots (three movers each) and free movers on a tile layout, driven through the set-point planner.
 
@@ -243,17 +247,19 @@ class Simulation:
             return self._plan_checks
         return self._relaxed_checks
 
-    def _segment_fraction(self, kind: int, start: np.ndarray, end: np.ndarray) -> float:
-        """How far along the straight path from ``start`` to ``end`` (channel coordinates) every point is safe,
-        with the workspace margin; where ``start`` itself breaks the margin, without it (so that a robot started
-        near an edge can still move)."""
+    def _shortened(self, kind: int, start: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The command ``end`` (channel coordinates) cut back along the straight path from the set-point
+        ``start`` to where every point on the way is safe (:func:`segment_fraction`), with the workspace margin;
+        where ``start`` itself breaks the margin, without it (so that a robot started near an edge can still
+        move). Also whether nothing of it could be taken."""
         extent, holes, obstacles = self._tile_arguments
         arguments = (ik_constants(), self.scene.z_m, pad_dimensions(), GEOMETRY.tile_clearance_m)
         start, end = np.ascontiguousarray(start, dtype=float), np.ascontiguousarray(end, dtype=float)
         half = self._command_half_m
         if segment_fraction(kind, start, start, *arguments, half, extent, holes, obstacles, CORNER_STEP_M) < 1.0:
             half = MOVER.mover_size_m / 2
-        return float(segment_fraction(kind, start, end, *arguments, half, extent, holes, obstacles, CORNER_STEP_M))
+        fraction = segment_fraction(kind, start, end, *arguments, half, extent, holes, obstacles, CORNER_STEP_M)
+        return start + fraction * (end - start), fraction == 0.0 and bool(np.any(end != start))
 
     # ------------------------------------------------------------------ stepping
     def _plan(self) -> np.ndarray:
@@ -278,34 +284,43 @@ class Simulation:
         return plan
 
     def _plan_movers(self, rows: np.ndarray) -> np.ndarray:
-        """Plan the mover channels of ``rows`` (bool, n_movers) ``(steps + 1, rows, 3)``. A free mover's period is
-        taken, as a MagBot's is, only where its set-points and braking to a halt after it are clean; otherwise it
-        carries on along its last checked braking path (raw commands are not checked)."""
+        """Plan the mover channels of ``rows`` (bool, n_movers) ``(steps + 1, rows, 3)``; free movers are checked
+        as MagBots are (:meth:`_plan_checked`), raw commands are not."""
         channels, index = self._mover_channels, np.flatnonzero(rows)
         part = Channels(
             ChannelKind.MOVER, channels.q[index], channels.v[index], channels.target[index], channels.lower,
             channels.upper, channels.constants, channels.jacobians[index], channels.bends[index],
         )  # fmt: skip
-        saved = part.q.copy(), part.v.copy(), part.jacobians.copy(), part.bends.copy()
-        arguments = self.limits, self.control_period_s, self.steps_per_period
-        movers = plan_period(part, *arguments)[1][:, :, 0]
+        fallback = self._mover_fallback[index]
         checked = (index >= 3 * len(self.magbots)) & ~self._unchecked_movers[index]
-        unsafe = []
-        for i in range(len(index)):
-            if checked[i]:
-                checks = self._period_checks(0, movers[0, i], movers[0, i : i + 1], channels.constants)
-                clean = first_unsafe_step(0, movers[1:, i], movers[1:, i : i + 1], channels.constants, *checks) < 0
-                if not (clean and stop_is_clear(part, i, self.limits, self.control_period_s, checks)):
-                    unsafe.append(i)
-                    continue
-            self._mover_fallback[index[i]] = part.q[i]
-        if unsafe:
-            part.q, part.v, part.jacobians, part.bends = saved
-            part.target[unsafe] = self._mover_fallback[index[unsafe]]
-            movers = plan_period(part, *arguments)[1][:, :, 0]
+        movers, _ = self._plan_checked(part, fallback, checked)
+        self._mover_fallback[index] = fallback
         channels.q[index], channels.v[index] = part.q, part.v
         channels.jacobians[index], channels.bends[index] = part.jacobians, part.bends
-        return movers
+        return movers[:, :, 0]
+
+    def _plan_checked(self, channels: Channels, fallback: np.ndarray, checked: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Plan one period of ``channels``: movers ``(steps + 1, C, M, 3)``, and whether a row braked.
+
+        A ``checked`` row takes the period towards its target only where its 1 ms set-points and braking to a halt
+        after it are clean (the planner cuts corners where a target changed direction); then ``fallback`` (C, D)
+        becomes the period's end. Otherwise it heads for its ``fallback``: braking along the path checked when
+        that was set. ``fallback`` is updated in place."""
+        kind, constants = int(channels.kind), channels.constants
+        saved = channels.q, channels.v, _copy(channels.jacobians), _copy(channels.bends)  # plan_period replaces q, v
+        arguments = self.limits, self.control_period_s, self.steps_per_period
+        q_sub, movers = plan_period(channels, *arguments)
+        braking = np.zeros(len(checked), dtype=bool)
+        for i in np.flatnonzero(checked):
+            checks = self._period_checks(kind, saved[0][i], movers[0, i], constants)
+            clean = first_unsafe_step(kind, q_sub[:, i], movers[1:, i], constants, *checks) < 0
+            braking[i] = not (clean and stop_is_clear(channels, i, self.limits, self.control_period_s, checks))
+        fallback[~braking] = channels.q[~braking]
+        if braking.any():
+            channels.q, channels.v, channels.jacobians, channels.bends = saved
+            channels.target[braking] = fallback[braking]
+            movers = plan_period(channels, *arguments)[1]
+        return movers, bool(braking.any())
 
     def _fill_controls(self, plan: np.ndarray) -> None:
         velocity = (plan[1:] - plan[:-1]) * (1.0 / self.model.opt.timestep)  # (steps, n_movers, 3)
