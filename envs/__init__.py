@@ -14,6 +14,6 @@ for _task in TASKS:
         gym.register(
             id=_task.name,
             entry_point="envs.magbot_env:" + ("MagBotGoalEnv" if _task.goal_conditioned else "MagBotEnv"),
-            kwargs={"task": _task},
+            kwargs={"task": _task.name},
             max_episode_steps=_task.max_episode_steps,
         )

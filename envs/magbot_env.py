@@ -9,44 +9,57 @@ The env holds no controller logic: the MagBot handle, the action map and the tas
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import mujoco
 import numpy as np
 
 from magbot_rl.control.action_maps import ACTION_MODES, make_action_map
+from magbot_rl.control.planner import MotionLimits
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks import Task
+from magbot_rl.tasks import TASKS
 
 
 class MagBotEnv(gym.Env):
-    """One Gripper MagBot performing a :class:`~magbot_rl.tasks.Task`; one step is one 40 ms control period."""
+    """One Gripper MagBot performing a task (by name, see :data:`magbot_rl.tasks.TASKS`); one step is one 40 ms
+    control period. ``motion_limits`` (a mapping of :class:`~magbot_rl.control.planner.MotionLimits` fields) and
+    ``yaw_torque_nm`` override the movers' limits, for studies of the hardware's limits."""
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
 
     def __init__(
         self,
-        task: type[Task],
+        task: str,
         action_mode: str = "gripper",
         axes: tuple[str, ...] | None = None,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
+        motion_limits: dict | None = None,
+        yaw_torque_nm: float | None = None,
         **task_options,
     ) -> None:
+        tasks = {t.name: t for t in TASKS}
+        if task not in tasks:
+            raise ValueError(f"unknown task {task!r}; allowed: {list(tasks)}")
         if action_mode not in ACTION_MODES:
             raise ValueError(f"unknown action_mode {action_mode!r}; allowed: {list(ACTION_MODES)}")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"unknown render_mode {render_mode!r}; allowed: {self.metadata['render_modes']}")
         try:
-            self.task = task(**task_options)
+            self.task = tasks[task](**task_options)
         except TypeError as error:
-            env_options = ["action_mode", "axes", "render_mode", "width", "height"]
+            env_options = ["action_mode", "axes", "render_mode", "width", "height", "motion_limits", "yaw_torque_nm"]
             raise TypeError(f"{error}; environment options: {env_options}") from None
         self.action_mode = action_mode
         self.axes = tuple(axes) if axes is not None else self.task.default_axes
         self.action_map = make_action_map(action_mode, self.axes, self.task.needs_mode_switch)
         self.render_mode, self._size = render_mode, (height, width)
-        self.sim = Simulation(self.task.scene())
+        scene = self.task.scene()
+        if yaw_torque_nm is not None:
+            scene = dataclasses.replace(scene, mover_yaw_torque_nm=float(yaw_torque_nm))
+        self.sim = Simulation(scene, limits=_motion_limits(motion_limits))
         self.magbot = self.sim.magbots[0]
         self.action_space = self.action_map.space
         low, high = self._observation_bounds()
@@ -89,9 +102,12 @@ class MagBotEnv(gym.Env):
 
     # ------------------------------------------------------------------ reset and step
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode; ``options`` pin what the task would draw (``task.reset_options`` lists the keys)."""
         super().reset(seed=seed)
-        self.task.start(self.sim, self.np_random)
+        self.task.start(self.sim, self.np_random, self.task.check_options(options))
         self._steps = 0
+        if self.render_mode == "human":
+            self.render()
         return self._observe(), {"is_success": False}
 
     def step(self, action):
@@ -109,12 +125,15 @@ class MagBotEnv(gym.Env):
         info["single_track"] = self.magbot.single_track()
         observation = self._observe()
         achieved, desired = self._goals(observation)
-        goal_terms = self.task.goal_terms(achieved[None], desired[None])
+        # The step's one success: the reward, the termination and info all read it.
+        success = self.task.success(achieved[None], desired[None], np.array([info["released"]]))
+        goal_terms = self.task.goal_terms(achieved[None], desired[None], success)
         info.update({f"reward_{k}": float(v[0]) for k, v in goal_terms.items()})
-        success = bool(self.task.success(achieved[None], desired[None], np.array([info["released"]]))[0])
-        info["is_success"] = success
+        info["is_success"] = bool(success[0])
         reward = float(sum(v for k, v in info.items() if k.startswith("reward_")))
-        terminated = success or (bool(collisions) and self.task.config.terminate_on_collision)
+        terminated = info["is_success"] or (bool(collisions) and self.task.config.terminate_on_collision)
+        if self.render_mode == "human":
+            self.render()
         return observation, reward, terminated, False, info
 
     def _goals(self, observation) -> tuple[np.ndarray, np.ndarray]:
@@ -158,10 +177,21 @@ class MagBotGoalEnv(MagBotEnv):
         batched = achieved.ndim > 1
         achieved, desired = np.atleast_2d(achieved), np.atleast_2d(desired)
         infos = list(info) if batched else [info]
-        goal_terms = self.task.goal_terms(achieved, desired)
+        released = np.array([i["released"] for i in infos], dtype=bool)
+        goal_terms = self.task.goal_terms(achieved, desired, self.task.success(achieved, desired, released))
         goal_keys = {f"reward_{k}" for k in goal_terms}
         other = np.array(
             [sum(v for k, v in i.items() if k.startswith("reward_") and k not in goal_keys) for i in infos]
         )
         total = sum(goal_terms.values()) + other
         return total if batched else float(total[0])
+
+
+def _motion_limits(overrides: dict | None) -> MotionLimits:
+    """:class:`MotionLimits` with ``overrides`` (field name -> value) applied; ValueError naming the fields."""
+    if overrides is None:
+        return MotionLimits()
+    fields = [f.name for f in dataclasses.fields(MotionLimits)]
+    if not isinstance(overrides, dict) or set(overrides) - set(fields):
+        raise ValueError(f"motion_limits must be a mapping with keys from {fields}, got {overrides!r}")
+    return MotionLimits(**{k: float(v) for k, v in overrides.items()})

@@ -70,8 +70,13 @@ class SceneConfig:
     cubes: tuple[CubeConfig, ...] = ()
     pedestals: tuple[PedestalConfig, ...] = ()
     z_m: float = MOVER.z_m  # mover flight altitude (m)
+    # Yaw torque limit of every mover (N m). An assumption: the paper names the real mover's yaw torque as the
+    # bottleneck of beta and the fingers but gives no figure; 5 N m is what the model's yaw servo is built with.
+    mover_yaw_torque_nm: float = 5.0
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.mover_yaw_torque_nm) and self.mover_yaw_torque_nm > 0):
+            raise ValueError(f"mover_yaw_torque_nm must be a positive finite number, got {self.mover_yaw_torque_nm}")
         for index, magbot in enumerate(self.magbots):
             pose = require_finite(magbot.pose, f"magbots[{index}].pose", POSE_FIELDS)
             flags = int(check_workspace(pose, magbot.single_track, self.layout, self.z_m))
@@ -228,6 +233,7 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
     mover_spec = mujoco.MjSpec.from_file(str(ASSETS / "mover.xml"))
     for k in range(config.n_movers):
         spec.attach(mover_spec.copy(), prefix=f"mover{k}/", frame=spec.worldbody.add_frame())
+        spec.actuator(f"mover{k}/gamma").forcerange = [-config.mover_yaw_torque_nm, config.mover_yaw_torque_nm]
 
     magbot_spec = mujoco.MjSpec.from_file(str(ASSETS / "magbot.xml"))
     for b in range(len(config.magbots)):

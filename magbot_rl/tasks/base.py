@@ -10,11 +10,13 @@ stored per step in ``info``.
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 
 import numpy as np
 
 from magbot_rl import rewards
 from magbot_rl.model.constants import MOVER
+from magbot_rl.model.kinematics import check_workspace, describe_limits
 from magbot_rl.model.scene import SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import TRACKING_MARGIN_M, Simulation
@@ -23,6 +25,32 @@ from magbot_rl.sim.simulation import TRACKING_MARGIN_M, Simulation
 
 SAFE_MOVER_SIZE_M = MOVER.mover_size_m + 2 * TRACKING_MARGIN_M
 COLLISION_KINDS = Collisions.kinds()
+
+
+@dataclass(frozen=True)
+class ResetOption:
+    """One key of ``reset(options=...)``: what it pins, its shape and its allowed range (per element)."""
+
+    doc: str
+    shape: tuple[int, ...] = ()
+    low: float = -np.inf
+    high: float = np.inf
+
+    def validate(self, name: str, value) -> np.ndarray:
+        """``value`` as a float array of this option's shape; ValueError naming what is allowed otherwise."""
+        allowed = f"{self.doc}: shape {self.shape}, each in [{self.low:g}, {self.high:g}]"
+        try:
+            array = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"reset option {name!r} must be numbers ({allowed}), got {value!r}") from None
+        if array.shape != self.shape or not np.isfinite(array).all():
+            raise ValueError(f"reset option {name!r} must be finite with {allowed}, got {value!r}")
+        if (array < self.low).any() or (array > self.high).any():
+            raise ValueError(f"reset option {name!r} is out of range ({allowed}), got {value!r}")
+        return array
+
+
+POSE_OPTION_DOC = "gripper pose (x, y, z, alpha, beta, gamma, f) in m/rad, inside the workspace"
 
 
 def rotation_6d(quat: np.ndarray) -> np.ndarray:
@@ -50,6 +78,7 @@ class Task:
     needs_mode_switch = False  # the gripper action gets a mode component (> 0: single-track)
     max_episode_steps = 100
     goal_size = 3  # length of the goal vector
+    reset_options: dict[str, ResetOption] = {}  # what reset(options=...) can pin; the rest is drawn
 
     def __init__(self, **options) -> None:
         fields = {f.name for f in dataclasses.fields(self.config_type)}
@@ -62,8 +91,21 @@ class Task:
     def scene(self) -> SceneConfig:
         raise NotImplementedError
 
-    def start(self, sim: Simulation, rng: np.random.Generator) -> None:
-        """Randomise the episode: start pose, objects, goal (into ``self.goal``)."""
+    def check_options(self, options: dict | None) -> dict[str, np.ndarray]:
+        """Validated ``reset(options=...)``: each key one of :attr:`reset_options`; ValueError otherwise."""
+        options = {} if options is None else options
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
+        unknown = sorted(set(options) - set(self.reset_options))
+        if unknown:
+            allowed = {k: v.doc for k, v in self.reset_options.items()}
+            raise ValueError(f"{self.name} has no reset option {unknown}; allowed: {allowed or 'none'}")
+        return {k: self.reset_options[k].validate(k, v) for k, v in options.items()}
+
+    def start(self, sim: Simulation, rng: np.random.Generator, options: dict[str, np.ndarray]) -> None:
+        """Start the episode: start pose, objects, goal (into ``self.goal``). Everything is drawn from ``rng`` in
+        the same order whatever ``options`` (checked by :meth:`check_options`) pin, then the pinned values replace
+        the drawn ones; a pinned value that the task cannot start from raises ValueError before the scene moves."""
         raise NotImplementedError
 
     def before_step(self, sim: Simulation, step: int) -> None:
@@ -83,12 +125,15 @@ class Task:
         """Bounds of achieved and desired goals (goal-conditioned tasks)."""
         raise NotImplementedError
 
-    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
-        """Weighted reward terms that depend on the goals, ``(B, k)`` x2 -> ``{name: (B,)}``."""
+    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray, success: np.ndarray) -> dict[str, np.ndarray]:
+        """Weighted reward terms that depend on the goals, ``(B, k)`` x2 and the :meth:`success` of the same
+        transitions ``(B,)`` -> ``{name: (B,)}``. The success is passed in, never recomputed here: a reward can only
+        pay for a success the env reports."""
         raise NotImplementedError
 
     def success(self, achieved: np.ndarray, desired: np.ndarray, released: np.ndarray) -> np.ndarray:
-        """The task's one success function, ``(B, k)`` x2, ``(B,)`` -> ``(B,)`` bool."""
+        """The task's one success function, ``(B, k)`` x2, ``(B,)`` -> ``(B,)`` bool; ``released``: the gripper
+        holds nothing (see :meth:`released`)."""
         raise NotImplementedError
 
     def step_terms(self, sim: Simulation, collisions: Collisions, projection: float) -> dict[str, float]:
@@ -102,5 +147,11 @@ class Task:
         return terms
 
     def released(self, sim: Simulation) -> bool:
-        """Whether the gripper holds nothing (no pad touches a cube)."""
-        return True
+        """Whether the gripper holds nothing (no pad touches a cube); stored per step as ``info["released"]``."""
+        return not sim.scene.cubes or not any(sim.magbots[0].pad_contacts())
+
+    def workspace_error(self, sim: Simulation, pose: np.ndarray, what: str) -> None:
+        """ValueError if the gripper cannot start at ``pose`` with its movers the tracking margin inside the tiles."""
+        flags = int(check_workspace(pose, False, sim.scene.layout, sim.scene.z_m, mover_size_m=SAFE_MOVER_SIZE_M))
+        if flags:
+            raise ValueError(f"{what} {np.round(pose, 6).tolist()} breaks {describe_limits(flags)}")

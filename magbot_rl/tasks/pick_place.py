@@ -11,7 +11,7 @@ from magbot_rl.model.constants import CUBE_HALF_M, GEOMETRY
 from magbot_rl.model.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import Task, rotation_6d, up_vector
+from magbot_rl.tasks.base import POSE_OPTION_DOC, ResetOption, Task, rotation_6d, up_vector
 
 
 @dataclass(frozen=True)
@@ -38,6 +38,8 @@ class PickPlaceConfig:
 PEDESTAL_Y_M = 0.60  # both pedestals stand on this line; the MagBot grips sideways, facing +y
 GRIP_ABOVE_CENTRE_M = 0.001  # the gripper point sits this far above the cube centre, so the pads clear the pedestal
 HORIZONTAL = -np.pi / 2  # alpha of a gripper pointing along +y
+PEDESTAL_X_RANGE_M = (0.33, 0.63)  # where the episodes draw the pedestals (start and goal, either side)
+MIN_PEDESTAL_GAP_M = 0.10  # closest pinned pedestals: the gripper fits between them
 
 
 class PickPlaceTask(Task):
@@ -45,6 +47,12 @@ class PickPlaceTask(Task):
     config_type = PickPlaceConfig
     goal_conditioned = True
     max_episode_steps = 250
+    reset_options = {
+        "start_pose": ResetOption("start " + POSE_OPTION_DOC, (7,)),
+        "cube_x_m": ResetOption("x of the cube and its start pedestal (m)", (), *PEDESTAL_X_RANGE_M),
+        "goal_x_m": ResetOption(f"x of the goal pedestal (m), at least {MIN_PEDESTAL_GAP_M} m from the cube's", (),
+                                *PEDESTAL_X_RANGE_M),
+    }  # fmt: skip
 
     def __init__(self, **options) -> None:
         super().__init__(**options)
@@ -69,16 +77,25 @@ class PickPlaceTask(Task):
             ),
         )
 
-    def start(self, sim: Simulation, rng: np.random.Generator) -> None:
+    def start(self, sim: Simulation, rng: np.random.Generator, options: dict[str, np.ndarray]) -> None:
         c = self.config
         side = rng.choice([-1.0, 1.0])
         start_x = rng.uniform(0.35, 0.41) if side > 0 else rng.uniform(0.55, 0.61)
-        goal_x = start_x + side * rng.uniform(*c.goal_offset_x_m)
+        offset_x = side * rng.uniform(*c.goal_offset_x_m)
         gripper = np.array(
-            [start_x + rng.uniform(-0.005, 0.005), PEDESTAL_Y_M - rng.uniform(0.05, 0.08),
+            [rng.uniform(-0.005, 0.005), PEDESTAL_Y_M - rng.uniform(0.05, 0.08),
              c.start_height_m + CUBE_HALF_M + GRIP_ABOVE_CENTRE_M + rng.uniform(0.0, 0.02), HORIZONTAL, 0.0, 0.0,
              GEOMETRY.finger_opening_max_m]
         )  # fmt: skip
+        start_x = float(options.get("cube_x_m", start_x))
+        # The goal lies towards the floor's middle; a drawn goal next to a pinned cube is kept in the drawn range.
+        toward_middle = 1.0 if start_x <= np.mean(PEDESTAL_X_RANGE_M) else -1.0
+        goal_x = float(options.get("goal_x_m", np.clip(start_x + toward_middle * abs(offset_x), *PEDESTAL_X_RANGE_M)))
+        gripper[0] += start_x  # drawn as an offset from the cube
+        gripper = options.get("start_pose", gripper)
+        if abs(goal_x - start_x) < MIN_PEDESTAL_GAP_M:
+            raise ValueError(f"goal_x_m {goal_x} must be at least {MIN_PEDESTAL_GAP_M} m from cube_x_m {start_x}")
+        self.workspace_error(sim, gripper, "start_pose")
         sim.reset(magbot_poses=gripper[None])
         sim.move_pedestal((start_x, PEDESTAL_Y_M), 0)
         sim.move_pedestal((goal_x, PEDESTAL_Y_M), 1)
@@ -107,9 +124,9 @@ class PickPlaceTask(Task):
             low, high = np.concatenate([low, -np.ones(3)]), np.concatenate([high, np.ones(3)])
         return low, high
 
-    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
+    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray, success: np.ndarray) -> dict[str, np.ndarray]:
         c = self.config
-        placed = self.success(achieved, desired, np.ones(achieved.shape[:-1], dtype=bool)).astype(float)
+        placed = success.astype(float)
         if c.sparse:
             return {"success": placed - 1.0}
         terms = {"distance": c.w_distance * rewards.distance(achieved[..., :3], desired[..., :3], 0.1),
@@ -131,6 +148,3 @@ class PickPlaceTask(Task):
             gripper, cube = sim.magbots[0].gripper_pose()[:3], sim.cube_pose()[0]
             terms["reach"] = float(self.config.w_reach * rewards.distance(gripper, cube, 0.05))
         return terms
-
-    def released(self, sim: Simulation) -> bool:
-        return not any(sim.magbots[0].pad_contacts())

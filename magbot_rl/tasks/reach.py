@@ -10,8 +10,9 @@ from magbot_rl import rewards
 from magbot_rl.model.constants import GEOMETRY
 from magbot_rl.model.kinematics import check_workspace, sample_reachable_poses
 from magbot_rl.model.scene import SceneConfig
+from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import SAFE_MOVER_SIZE_M, Task
+from magbot_rl.tasks.base import POSE_OPTION_DOC, SAFE_MOVER_SIZE_M, ResetOption, Task
 
 
 @dataclass(frozen=True)
@@ -35,6 +36,11 @@ class ReachTask(Task):
     name = "MagBot/Reach-v0"
     config_type = ReachConfig
     max_episode_steps = 100
+    reset_options = {
+        "start_pose": ResetOption("start " + POSE_OPTION_DOC, (7,)),
+        "target_pose": ResetOption("target " + POSE_OPTION_DOC + "; parts the task does not match are the start's",
+                                   (7,)),
+    }  # fmt: skip
 
     @property
     def goal_size(self) -> int:  # position, then optionally 6D rotation and finger opening
@@ -52,22 +58,29 @@ class ReachTask(Task):
             if int(check_workspace(pose, False, sim.scene.layout, sim.scene.z_m, mover_size_m=SAFE_MOVER_SIZE_M)) == 0:
                 return pose
 
-    def start(self, sim: Simulation, rng: np.random.Generator) -> None:
-        start = self._sample(sim, rng)
-        sim.reset(magbot_poses=start[None])
-        self.target_pose = self._sample(sim, rng)
+    def start(self, sim: Simulation, rng: np.random.Generator, options: dict[str, np.ndarray]) -> None:
+        start = options["start_pose"] if "start_pose" in options else self._sample(sim, rng)
+        self.workspace_error(sim, start, "start_pose")
+        target = options["target_pose"] if "target_pose" in options else self._sample(sim, rng)
         c = self.config
-        while not (c.orientation and c.fingers):  # keep what the agent does not control: always reachable
-            kept = self.target_pose.copy()
-            kept[3:6] = kept[3:6] if c.orientation else start[3:6]
-            kept[6] = kept[6] if c.fingers else start[6]
-            z_p = rng.uniform(GEOMETRY.z_p_min, GEOMETRY.z_p_max)
-            kept[2] = z_p + GEOMETRY.n * np.cos(kept[3]) + sim.scene.z_m
+        kept = self._kept(target, start)
+        while "target_pose" not in options and not (c.orientation and c.fingers):
+            # Draw the position anew with what the agent does not control kept from the start: always reachable.
+            kept[2] = rng.uniform(GEOMETRY.z_p_min, GEOMETRY.z_p_max) + GEOMETRY.n * np.cos(kept[3]) + sim.scene.z_m
             kept[:2] = rng.uniform(0.0, 1.0, 2) * sim.scene.layout.size_m
             if int(check_workspace(kept, False, sim.scene.layout, sim.scene.z_m, mover_size_m=SAFE_MOVER_SIZE_M)) == 0:
-                self.target_pose = kept
                 break
-        self.goal = self._goal_of(self.target_pose)
+        self.workspace_error(sim, kept, "target_pose (with the parts the task does not match taken from the start)")
+        sim.reset(magbot_poses=start[None])
+        self.target_pose = kept
+        self.goal = self._goal_of(kept)
+
+    def _kept(self, target: np.ndarray, start: np.ndarray) -> np.ndarray:
+        """``target`` with the orientation and the opening of ``start`` where the task does not match them."""
+        kept = target.copy()
+        kept[3:6] = kept[3:6] if self.config.orientation else start[3:6]
+        kept[6] = kept[6] if self.config.fingers else start[6]
+        return kept
 
     def _goal_of(self, pose: np.ndarray) -> np.ndarray:
         parts = [pose[:3]]
@@ -89,11 +102,11 @@ class ReachTask(Task):
         high = np.concatenate([[1.5, 1.5, 0.6], np.ones(rest), 2 * np.ones(self.goal_size)])
         return low, high
 
-    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
+    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray, success: np.ndarray) -> dict[str, np.ndarray]:
         c = self.config
         return {
             "distance": c.w_distance * rewards.distance(achieved[..., :3], desired[..., :3], 0.1),
-            "success": c.w_success * self.success(achieved, desired, np.ones(achieved.shape[:-1])).astype(float),
+            "success": c.w_success * success.astype(float),
         }
 
     def success(self, achieved: np.ndarray, desired: np.ndarray, released: np.ndarray) -> np.ndarray:
@@ -105,6 +118,11 @@ class ReachTask(Task):
         if c.fingers:
             ok &= np.abs(achieved[..., -1] - desired[..., -1]) <= c.finger_tolerance_m
         return ok
+
+    def step_terms(self, sim: Simulation, collisions: Collisions, projection: float) -> dict[str, float]:
+        terms = super().step_terms(sim, collisions, projection)
+        terms["time"] = self.config.w_time * rewards.time_step()
+        return terms
 
 
 def _pose_rotation_6d(pose: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ from magbot_rl.model.layout import TileLayout
 from magbot_rl.model.scene import MagBotConfig, SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import Task
+from magbot_rl.tasks.base import ResetOption, Task
 
 
 @dataclass(frozen=True)
@@ -57,6 +57,11 @@ class SingleTrackTask(Task):
     default_axes = ("x", "y", "z")
     needs_mode_switch = True
     max_episode_steps = 600
+    reset_options = {
+        "start_x_m": ResetOption("x of the gripper at the start (m), in area A", (), 0.33, 0.39),
+        "oncoming_start_s": ResetOption("when the oncoming mover sets off (s after the start)", (), 0.0, 24.0),
+        "oncoming_speed_m_s": ResetOption("speed of the oncoming mover (m/s)", (), 0.05, 2.0),
+    }  # fmt: skip
 
     def scene(self) -> SceneConfig:
         start = (0.36, 0.32, GEOMETRY.z_p_max - 0.02 + 0.001 + GEOMETRY.n, 0.0, 0.0, 0.0, 0.0)
@@ -66,16 +71,16 @@ class SingleTrackTask(Task):
             free_movers=(ONCOMING_WAIT + (0.0,),),
         )
 
-    def start(self, sim: Simulation, rng: np.random.Generator) -> None:
+    def start(self, sim: Simulation, rng: np.random.Generator, options: dict[str, np.ndarray]) -> None:
         c = self.config
         start = np.array(sim.scene.magbots[0].pose)
-        start[0] += rng.uniform(-0.01, 0.01)
+        start[0] = float(options.get("start_x_m", start[0] + rng.uniform(-0.01, 0.01)))
         sim.reset(magbot_poses=start[None])
         lane_y = ONCOMING_LANE_Y_M[c.corridor_tiles]
         self.route = np.array([ONCOMING_WAIT, (ONCOMING_WAIT[0], lane_y), (PARKING_A[0], lane_y), PARKING_A])
         self.leg_lengths_m = np.linalg.norm(np.diff(self.route, axis=0), axis=1).tolist()
-        self.depart_s = sim.time_s + rng.uniform(*c.oncoming_start_s)
-        self.speed = rng.uniform(*c.oncoming_speed_m_s)
+        self.depart_s = sim.time_s + float(options.get("oncoming_start_s", rng.uniform(*c.oncoming_start_s)))
+        self.speed = float(options.get("oncoming_speed_m_s", rng.uniform(*c.oncoming_speed_m_s)))
         self.goal = np.array([AREA_B_X_M + 0.345 + 0.02])  # platform x with every mover inside area B
         self.last_x = self.platform_x(sim)
 
@@ -112,9 +117,8 @@ class SingleTrackTask(Task):
         high = np.array([3.0, 2.0, 3.0, 3.0, 3.0, 3.0, 2.0, 1.0, 3.0, 3.0])
         return low, high
 
-    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
-        success = self.success(achieved, desired, np.ones(achieved.shape[:-1], dtype=bool)).astype(float)
-        return {"success": self.config.w_success * success}
+    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray, success: np.ndarray) -> dict[str, np.ndarray]:
+        return {"success": self.config.w_success * success.astype(float)}
 
     def success(self, achieved: np.ndarray, desired: np.ndarray, released: np.ndarray) -> np.ndarray:
         return achieved[..., 0] >= desired[..., 0]

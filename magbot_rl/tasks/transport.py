@@ -11,7 +11,7 @@ from magbot_rl.model.layout import TileLayout
 from magbot_rl.model.scene import CubeConfig, MagBotConfig, SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import Task, rotation_6d
+from magbot_rl.tasks.base import ResetOption, Task, rotation_6d
 from magbot_rl.tasks.pick_place import HORIZONTAL
 
 
@@ -36,6 +36,8 @@ TRAFFIC_LANES_Y_M = (0.60, 1.15)  # the traffic movers patrol these lines along 
 TRAFFIC_RANGE_X_M = (0.12, 1.80)
 TRANSPORT_START_Y_M, TRANSPORT_GOAL_Y_M = 0.49, 1.713  # gripper (and cube) y at the start and at the goal
 CARRY_Z_M = 0.20
+TRANSPORT_X_RANGE_M = (0.80, 1.12)  # range of the start's and the goal's x
+TRAFFIC_SPAN_M = TRAFFIC_RANGE_X_M[1] - TRAFFIC_RANGE_X_M[0]
 
 
 def traffic_position(phase_m: float, time_s: float, speed_m_s: float) -> float:
@@ -51,6 +53,13 @@ class TransportTask(Task):
     config_type = TransportConfig
     default_axes = ("x", "y")
     max_episode_steps = 800
+    reset_options = {
+        "start_x_m": ResetOption("x of the gripper and the held cube at the start (m)", (), *TRANSPORT_X_RANGE_M),
+        "goal_x_m": ResetOption("x of the goal (m)", (), *TRANSPORT_X_RANGE_M),
+        "traffic_phase_m": ResetOption("distance each traffic mover has travelled on its bouncing route at the start "
+                                       "(m), one per lane", (2,), 0.0, 2 * TRAFFIC_SPAN_M),
+        "traffic_speed_m_s": ResetOption("speed of each traffic mover (m/s), one per lane", (2,), 0.05, 2.0),
+    }  # fmt: skip
 
     def scene(self) -> SceneConfig:
         start = (0.96, TRANSPORT_START_Y_M, CARRY_Z_M, HORIZONTAL, 0.0, 0.0, 0.010)
@@ -62,18 +71,20 @@ class TransportTask(Task):
             cubes=(CubeConfig((0.96, TRANSPORT_START_Y_M, CARRY_Z_M)),),
         )
 
-    def start(self, sim: Simulation, rng: np.random.Generator) -> None:
-        x = rng.uniform(0.80, 1.12)
+    def start(self, sim: Simulation, rng: np.random.Generator, options: dict[str, np.ndarray]) -> None:
+        x = float(options.get("start_x_m", rng.uniform(*TRANSPORT_X_RANGE_M)))
         gripper = np.array([x, TRANSPORT_START_Y_M, CARRY_Z_M, HORIZONTAL, 0.0, 0.0, 0.010])
-        span = TRAFFIC_RANGE_X_M[1] - TRAFFIC_RANGE_X_M[0]
-        self.traffic = [
-            (rng.uniform(0, 2 * span), rng.uniform(*self.config.traffic_speed_m_s)) for _ in TRAFFIC_LANES_Y_M
-        ]
+        drawn = np.array([(rng.uniform(0, 2 * TRAFFIC_SPAN_M), rng.uniform(*self.config.traffic_speed_m_s))
+                          for _ in TRAFFIC_LANES_Y_M])  # fmt: skip
+        phases = options.get("traffic_phase_m", drawn[:, 0])
+        speeds = options.get("traffic_speed_m_s", drawn[:, 1])
+        self.traffic = list(zip(phases.tolist(), speeds.tolist()))
+        goal_x = float(options.get("goal_x_m", rng.uniform(*TRANSPORT_X_RANGE_M)))
         # Start the traffic where its schedule has it, and hold the cube.
         starts = np.array([[traffic_position(p, 0.0, v), y, 0.0] for (p, v), y in zip(self.traffic, TRAFFIC_LANES_Y_M)])
         sim.reset(magbot_poses=gripper[None], free_movers=starts)
         sim.grip_cube()
-        self.goal = np.array([rng.uniform(0.80, 1.12), TRANSPORT_GOAL_Y_M, CARRY_Z_M])
+        self.goal = np.array([goal_x, TRANSPORT_GOAL_Y_M, CARRY_Z_M])
         self.start_time = sim.time_s
         self.last_distance_m = self._distance(sim)
 
@@ -102,12 +113,11 @@ class TransportTask(Task):
                                np.tile([2.5, 2.5, 3.0, 3.0], 2)])  # fmt: skip
         return low, high
 
-    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray) -> dict[str, np.ndarray]:
-        c = self.config
-        success = self.success(achieved, desired, np.ones(achieved.shape[:-1], dtype=bool)).astype(float)
-        return {"success": c.w_success * success}
+    def goal_terms(self, achieved: np.ndarray, desired: np.ndarray, success: np.ndarray) -> dict[str, np.ndarray]:
+        return {"success": self.config.w_success * success.astype(float)}
 
     def success(self, achieved: np.ndarray, desired: np.ndarray, released: np.ndarray) -> np.ndarray:
+        """The cube (still held: the task carries it, ``released`` plays no part) within the tolerance."""
         return rewards.reached(achieved, desired, self.config.tolerance_m) > 0
 
     def _distance(self, sim: Simulation) -> float:
