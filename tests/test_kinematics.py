@@ -1,17 +1,20 @@
-"""Kinematics against the SPEC's check values, the IK/FK round trip, the workspace check and bad input."""
+"""Kinematics against values worked out from the SPEC and the paper (IK and FK, both modes), the IK/FK round trip,
+the workspace check and bad input."""
 
 import numpy as np
 import pytest
 
 from magbot_rl import GEOMETRY, Limit, TileLayout, check_workspace, forward_kinematics, inverse_kinematics
-from magbot_rl.model.kinematics import (
-    describe_limits,
-    lowest_pad_height,
-    mover_distances,
-    sample_reachable_poses,
-)
+from magbot_rl.model.kinematics import describe_limits, lowest_pad_height, sample_reachable_poses
 
 G = GEOMETRY
+# SPEC §3 as published (m; s in rad per rad; s3 in rad per m of opening from the paper's -182.4376 deg/mm): the
+# worked values below come from these and the paper's equations, not from the code under test.
+N, Z_M = 0.193, 0.001
+Z_B12, Z_T12, X_B12, X_T12, K12 = 0.05811, 0.0484, 0.030, 0.066, 0.182
+Z_B3, Z_T3, Y_B3, Y_T3, K3 = 0.06801, 0.0385, 0.032, 0.064, 0.11386
+S12 = 0.9969
+S3 = np.radians(-182.4376) * 1000
 
 
 @pytest.mark.parametrize("single_track", [False, True])
@@ -43,37 +46,92 @@ def test_batch_with_mixed_modes_broadcasts():
     np.testing.assert_array_equal(mode, modes)
 
 
-def test_spec_check_values():
-    # z_p range from the linkage: z at alpha = 0, z_m = 1 mm is 0.36173 .. 0.41437 m (the accuracy table's range).
-    assert G.z_p_min + 0.001 + G.n == pytest.approx(0.36173, abs=5e-6)
-    assert G.z_p_max + 0.001 + G.n == pytest.approx(0.41437, abs=5e-6)
-    # At the lowest platform, single-track mode puts mover 3 right below the platform (d3 = 0).
-    low = np.array([0.48, 0.36, 0.36173, 0.0, 0.0, 0.0, 0.0])
-    movers = inverse_kinematics(low, single_track=True)
-    np.testing.assert_allclose(movers[2, :2], [0.48, 0.36], atol=1e-4)
-    # Corrected d12 = 2 (sqrt(k12^2 - (z_p - z_b12 - z_t12)^2) + x_b12 + x_t12), by hand at the top height.
-    top = np.array([0.48, 0.36, 0.41437, 0.0, 0.0, 0.0, 0.0])
-    d12 = 2 * (np.sqrt(0.182**2 - (0.22037 - 0.05811 - 0.0484) ** 2) + 0.030 + 0.066)
-    movers = inverse_kinematics(top)
-    np.testing.assert_allclose(movers[1, 0] - movers[0, 0], d12, atol=1e-6)
-    np.testing.assert_allclose(movers[2, :2], [0.48, 0.36 - 0.096], atol=1e-6)  # linkage k3 vertical: d3 = 0.096
-    # s3 in SI: -182.4376 deg per mm of finger opening.
-    assert G.s3_rad_per_m == pytest.approx(np.radians(-182.4376) * 1000, rel=1e-12)
-    assert G.s3_rad_per_m == pytest.approx(-3184.19, rel=1e-4)  # SPEC §3 quotes it rounded
-    opened = top.copy()
-    opened[6] = 0.010
-    assert inverse_kinematics(opened)[2, 2] == pytest.approx(np.radians(-1824.376), rel=1e-6)
+def test_constants_are_the_spec_values():
+    """The code's constants are the published ones that the worked values below are computed from."""
+    spec = dict(n=N, z_b12=Z_B12, z_t12=Z_T12, x_b12=X_B12, x_t12=X_T12, k12=K12, z_b3=Z_B3, z_t3=Z_T3, y_b3=Y_B3,
+                y_t3=Y_T3, k3=K3, s1=S12, s2=S12)  # fmt: skip
+    assert {name: getattr(G, name) for name in spec} == spec
+    assert G.s3_rad_per_m == pytest.approx(S3, rel=1e-12)
+    assert S3 == pytest.approx(-3184.19, rel=1e-4)  # SPEC §3 quotes it rounded
+    # z range at alpha = 0, z_m = 1 mm: 0.36173 .. 0.41437 m (SPEC §2 and the paper's accuracy table).
+    assert G.z_p_min + Z_M + N == pytest.approx(0.36173, abs=5e-6)
+    assert G.z_p_max + Z_M + N == pytest.approx(0.41437, abs=5e-6)
 
 
-def test_gamma_turns_the_platform_and_alpha_beta_turn_movers_one_and_two():
-    pose = np.array([0.48, 0.36, 0.38, -0.4, 0.25, np.pi / 2, 0.0])
-    movers = inverse_kinematics(pose)
-    z_p = 0.38 - G.n * np.cos(-0.4) - 0.001
-    d12, d3 = mover_distances(z_p)
-    x_p, y_p = 0.48 + G.n * np.sin(0.4), 0.36  # gamma = 90 deg: the gripper leans towards -x
-    np.testing.assert_allclose(movers[0], [x_p, y_p - d12 / 2, -G.s1 * (-0.4 + 0.25) + np.pi / 2], atol=1e-12)
-    np.testing.assert_allclose(movers[1], [x_p, y_p + d12 / 2, G.s2 * (-0.4 - 0.25) + np.pi / 2], atol=1e-12)
-    np.testing.assert_allclose(movers[2], [x_p + d3, y_p, -0.4 + np.pi / 2], atol=1e-12)
+# Worked values: gripper poses and the mover commands (x, y, gamma) of movers 1..3 that SPEC §4 gives for them,
+# worked out here from the published constants. Both linkages pivot the same height below the alpha axis,
+# z_b12 + z_t12 = z_b3 + z_t3 = 0.10651 m, so both rise z_p - 0.10651.
+# - Lowest height, at the paper's payload pose (SPEC §4 check: z = 0.36173 m at alpha = 0, so z_p = 0.36173 - n
+#   - z_m = 0.16773 m, rise 0.06122): k12 leans sqrt(0.182^2 - 0.06122^2) = 0.171395, d12 / 2 = 0.171395 + 0.096
+#   = 0.267395; k3 leans sqrt(0.11386^2 - 0.06122^2) = 0.096 = y_b3 + y_t3 (this is what fixes z_p_min), so
+#   d3 = 0.096 - 0.096 = 0 in single-track mode (mover 3 right below the platform) and 0.096 + 0.096 = 0.192 in
+#   default mode.
+# - Top height (z = 0.41437 m, z_p = 0.22037, rise 0.11386 = k3): linkage k3 vertical, d3 = 0.096 in both modes
+#   (they meet there); k12 leans sqrt(0.182^2 - 0.11386^2) = 0.141986, d12 / 2 = 0.237986. A 10 mm opening
+#   turns mover 3 by s3 * 0.010 = -1824.376 deg.
+# - Gripper sideways (alpha = -pi/2: |sin(alpha)| = 1, cos(alpha) = 0) at z_p = 0.17651: rise 0.07 = 0.182 * 5/13,
+#   so k12 leans 0.182 * 12/13 = 0.168 exactly and d12 / 2 = 0.168 + 0.096 = 0.264; k3 leans
+#   sqrt(0.11386^2 - 0.07^2) = 0.0898003, d3 = 0.1858003 (default) or 0.0061997 (single-track). The platform
+#   point is n = 0.193 m behind the gripper: (x + n sin(gamma), y - n cos(gamma)).
+HALF12_LOW = np.sqrt(K12**2 - (0.16773 - Z_B12 - Z_T12) ** 2) + X_B12 + X_T12
+HALF12_TOP = np.sqrt(K12**2 - (0.22037 - Z_B12 - Z_T12) ** 2) + X_B12 + X_T12
+LEAN3_SIDEWAYS = np.sqrt(K3**2 - 0.07**2)
+TOP_Z = 0.41437  # where the modes meet: the side mover 3 is on says nothing there
+HALF_PI = np.pi / 2
+WORKED = [
+    pytest.param(
+        (0.48, 0.36, 0.36173, 0.0, 0.0, 0.0, 0.0), True,
+        [[0.48 - HALF12_LOW, 0.36, 0.0], [0.48 + HALF12_LOW, 0.36, 0.0], [0.48, 0.36, 0.0]],
+        1e-5, id="lowest-single-track-d3-0",
+    ),
+    pytest.param(
+        (0.48, 0.36, 0.36173, 0.0, 0.0, 0.0, 0.0), False,
+        [[0.48 - HALF12_LOW, 0.36, 0.0], [0.48 + HALF12_LOW, 0.36, 0.0], [0.48, 0.36 - 0.192, 0.0]],
+        1e-5, id="lowest-default-d3-0.192",
+    ),
+    pytest.param(
+        (0.48, 0.36, TOP_Z, 0.0, 0.0, 0.0, 0.010), False,
+        [[0.48 - HALF12_TOP, 0.36, 0.0], [0.48 + HALF12_TOP, 0.36, 0.0], [0.48, 0.36 - 0.096, np.radians(-1824.376)]],
+        1e-5, id="top-default-opened-10mm",
+    ),
+    pytest.param(
+        (0.48, 0.36, TOP_Z, 0.0, 0.0, 0.0, 0.010), True,
+        [[0.48 - HALF12_TOP, 0.36, 0.0], [0.48 + HALF12_TOP, 0.36, 0.0], [0.48, 0.36 - 0.096, np.radians(-1824.376)]],
+        1e-5, id="top-single-track-opened-10mm",
+    ),
+    # Platform at (0.48, 0.55 - 0.193) = (0.48, 0.357); gamma = 0: movers 1 and 2 along x, mover 3 along -y;
+    # yaws -s (alpha + beta), s (alpha - beta), s3 f + alpha.
+    pytest.param(
+        (0.48, 0.55, 0.17751, -HALF_PI, 0.0, 0.0, 0.010), False,
+        [[0.48 - 0.264, 0.357, S12 * HALF_PI], [0.48 + 0.264, 0.357, -S12 * HALF_PI],
+         [0.48, 0.357 - (0.096 + LEAN3_SIDEWAYS), S3 * 0.010 - HALF_PI]],
+        1e-9, id="sideways-gamma-0-default",
+    ),
+    # Platform at (0.30 + 0.193, 0.36) = (0.493, 0.36); gamma = 90 deg: movers 1 and 2 along y, mover 3 along +x;
+    # every yaw gets + gamma, mover 3's also + alpha: s3 f - pi/2 + pi/2.
+    pytest.param(
+        (0.30, 0.36, 0.17751, -HALF_PI, 0.3, HALF_PI, 0.004), True,
+        [[0.493, 0.36 - 0.264, -S12 * (0.3 - HALF_PI) + HALF_PI],
+         [0.493, 0.36 + 0.264, -S12 * (HALF_PI + 0.3) + HALF_PI],
+         [0.493 + (0.096 - LEAN3_SIDEWAYS), 0.36, S3 * 0.004]],
+        1e-9, id="sideways-gamma-90-beta-0.3-single-track",
+    ),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("pose", "single_track", "movers", "ik_atol"), WORKED)
+def test_inverse_kinematics_gives_the_worked_mover_commands(pose, single_track, movers, ik_atol):
+    # ik_atol 1e-5 where the SPEC's heights are rounded to 10 um (the IK clips them into [z_p_min, z_p_max]).
+    movers_ik = inverse_kinematics(np.array(pose), single_track=single_track)
+    np.testing.assert_allclose(movers_ik, movers, atol=ik_atol, rtol=0)
+
+
+@pytest.mark.parametrize(("pose", "single_track", "movers", "ik_atol"), WORKED)
+def test_forward_kinematics_gives_the_worked_gripper_pose(pose, single_track, movers, ik_atol):
+    back, mode = forward_kinematics(np.array(movers))
+    np.testing.assert_allclose(back, pose, atol=1e-9, rtol=0)  # movers placed by hand: no rounded height to clip
+    if pose[2] != TOP_Z:
+        assert bool(mode) == single_track
 
 
 def test_nan_and_inf_input_name_the_entries():

@@ -5,7 +5,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from magbot_rl import GEOMETRY, forward_kinematics, inverse_kinematics, sample_reachable_poses
+from magbot_rl import GEOMETRY, forward_kinematics, sample_reachable_poses
 from magbot_rl.model.scene import MagBotConfig, SceneConfig, build_model
 from magbot_rl.sim.simulation import Simulation
 
@@ -125,10 +125,38 @@ def _grasp_and_lift(sim):
         sim.step(periods)
 
 
-def test_ik_targets_are_where_the_model_puts_the_movers():
-    sim = Simulation(SceneConfig())
-    pose = np.array(sim.scene.magbots[0].pose)
-    np.testing.assert_allclose(sim.magbots[0].mover_poses()[:, [0, 1, 5]], inverse_kinematics(pose), atol=1e-12)
+@pytest.mark.parametrize("single_track", [False, True])
+def test_after_a_second_of_physics_the_chain_holds_the_gripper_where_the_kinematics_put_it(single_track):
+    """Start at a pose worked out by hand, hold it for 1 s of physics under gravity, then measure the model.
+
+    Gripper sideways (alpha = -pi/2, gamma = 0) at (0.48, 0.55, 0.17751), f = 10 mm: the platform is n = 0.193 m
+    behind it at (0.48, 0.357), z_p = 0.17751 - z_m = 0.17651; both linkages rise 0.07 = 0.182 * 5/13 there, so
+    movers 1 and 2 sit 0.182 * 12/13 + x_b12 + x_t12 = 0.264 m either side of the platform and mover 3
+    0.096 +- sqrt(k3^2 - 0.07^2) behind it (tests/test_kinematics.py works these through). Without the bearing
+    welds the platform falls some 170 mm in that second; with them the chain must stay closed and carry the
+    gripper to its pose within the 1 mm tracking tolerance.
+    """
+    pose = (0.48, 0.55, 0.17751, -np.pi / 2, 0.0, 0.0, 0.010)
+    sim = Simulation(SceneConfig(magbots=(MagBotConfig(pose, single_track),)))
+    sim.step(25)
+    data = sim.data
+    d3 = 0.096 + (-1.0 if single_track else 1.0) * np.sqrt(0.11386**2 - 0.07**2)
+    s3 = np.radians(-182.4376) * 1000  # rad of mover 3 per m of opening
+    expected_movers = [(0.216, 0.357, 0.9969 * np.pi / 2), (0.744, 0.357, -0.9969 * np.pi / 2),
+                       (0.48, 0.357 - d3, s3 * 0.010 - np.pi / 2)]  # fmt: skip
+    for k, (x, y, yaw) in enumerate(expected_movers):
+        frame, gear = data.site(f"mover{k}/frame"), data.site(f"magbot0/gear{k + 1}")
+        assert np.linalg.norm(gear.xpos - frame.xpos) < 2e-5  # the bearing weld holds (measured 2 um)
+        assert np.linalg.norm(frame.xpos[:2] - (x, y)) < 0.5e-3  # measured under 0.1 mm
+        measured_yaw = np.arctan2(frame.xmat[3], frame.xmat[0])  # one turn of the multi-turn yaw
+        assert abs(np.angle(np.exp(1j * (measured_yaw - yaw)))) < np.radians(0.5)
+    np.testing.assert_allclose(data.body("magbot0/platform").xpos, (0.48, 0.357, 0.17651 + 0.001), atol=1e-3)
+    gripper = data.site("magbot0/gripper")
+    assert np.linalg.norm(gripper.xpos - pose[:3]) < 1e-3  # measured 0.6 mm default, 0.4 mm single-track
+    # Approach axis R e_z with R = Rz(0) Rx(-pi/2) Rz(0): (0, sin(pi/2), cos(pi/2)) = +y.
+    np.testing.assert_allclose(gripper.xmat.reshape(3, 3)[:, 2], (0.0, 1.0, 0.0), atol=np.radians(0.5))
+    assert abs(sim.magbots[0].finger_opening() - 0.010) < 0.5e-3
+    assert sim.warnings() == {}
 
 
 def test_the_shipped_scene_file_is_the_built_scene_and_runs():

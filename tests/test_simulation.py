@@ -1,19 +1,40 @@
-"""The simulation follows the kinematics, switches modes, grasps and carries the cube, respects the motion limits,
-classifies collisions (also between control steps) and rejects bad commands."""
+"""The simulation follows the kinematics (settled, and in motion under the scripted experts), switches modes,
+grasps and carries the cube, respects the motion limits, classifies collisions (also between control steps) and
+rejects bad commands."""
 
+import gymnasium
 import numpy as np
 import pytest
 
 from magbot_rl import GEOMETRY, MOVER, TileLayout, check_workspace, sample_reachable_poses
 from magbot_rl.control.planner import MotionLimits
+from magbot_rl.experts import expert_for
 from magbot_rl.model.kinematics import mover_distances
 from magbot_rl.model.layout import squares_overlap
 from magbot_rl.model.scene import MagBotConfig, PedestalConfig, SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from tests.conftest import CUBE_XYZ, assert_pose_close, grasp_scene
+from tests.conftest import CUBE_XYZ, POSITION_TOL_M, assert_pose_close, grasp_scene
 
 SETTLE_PERIODS = 50  # 2 s at the default 40 ms period
+
+# Largest distance (m, 3-D) of the measured gripper point from its set-point at the end of any control step of a
+# scripted expert's episode; measured maxima over seeds 0..19 in the comments (seeds 0 and 1 are tested).
+EXPERT_TRACKING_BOUND_M = {
+    "Reach-v0": 1.25e-3,  # 1.005 mm
+    "PickPlace-v0": 1.5e-3,  # 1.234 mm, at the second step, as the first motion starts
+    "Transport-v0": 1.0e-3,  # 0.777 mm, carrying the cube at 0.5 m/s
+    "SingleTrack-v0": 0.9e-3,  # 0.695 mm, mode switches included
+}
+
+
+def _assert_settled(magbot, expected: np.ndarray) -> None:
+    """The gripper point within 1 mm of ``expected`` as a 3-D distance (not per axis), the angles and the opening
+    within conftest's tolerances."""
+    measured = magbot.gripper_pose()
+    error_m = np.linalg.norm(measured[:3] - expected[:3])
+    assert error_m <= POSITION_TOL_M, f"gripper point {error_m * 1e3:.3f} mm from {expected[:3].round(4).tolist()}"
+    assert_pose_close(measured, expected)
 
 
 @pytest.mark.parametrize("single_track", [False, True])
@@ -29,7 +50,7 @@ def test_measured_pose_follows_the_kinematics_for_random_static_poses(single_tra
         # The straight way there may cross poses that would leave the tiles: then it stops short, on the way.
         reached += magbot.command_gripper(pose).projection < 1e-9
         sim.step(SETTLE_PERIODS)
-        assert_pose_close(magbot.gripper_pose(), magbot.gripper_target())
+        _assert_settled(magbot, magbot.gripper_target())  # measured at most 0.64 mm default, 0.41 single-track
         assert magbot.single_track() == single_track
     assert reached >= 20
     assert sim.warnings() == {}
@@ -61,8 +82,32 @@ def test_mode_switch_default_single_track_default_without_collision():
             -np.cos(pose[5]),
         ]
         assert (mover3_side < GEOMETRY.y_b3 + GEOMETRY.y_t3) == single_track  # mover 3 really crossed over
-        assert_pose_close(sim.magbots[0].gripper_pose(), pose)
+        _assert_settled(sim.magbots[0], pose)
     assert sim.warnings() == {}
+
+
+@pytest.mark.parametrize("env_name", list(EXPERT_TRACKING_BOUND_M))
+def test_the_gripper_keeps_to_its_set_point_while_the_scripted_experts_move(env_name):
+    """Tracking in motion, not only after settling: at every control step of two whole expert episodes the
+    measured gripper point is within ``EXPERT_TRACKING_BOUND_M`` of its planned set-point."""
+    env = gymnasium.make(f"envs:MagBot/{env_name}")
+    act = expert_for(env)
+    worst_m = travelled_m = 0.0
+    for seed in (0, 1):
+        obs, _ = env.reset(seed=seed)
+        act.reset()
+        magbot = env.unwrapped.sim.magbots[0]
+        previous = magbot.gripper_setpoint()[:3]
+        done = False
+        while not done:
+            obs, _, terminated, truncated, _ = env.step(act(obs))
+            setpoint = magbot.gripper_setpoint()[:3]
+            worst_m = max(worst_m, float(np.linalg.norm(magbot.gripper_pose()[:3] - setpoint)))
+            travelled_m += float(np.linalg.norm(setpoint - previous))
+            previous, done = setpoint, terminated or truncated
+    env.close()
+    assert travelled_m > 0.1, f"the set-point moved only {travelled_m:.3f} m"
+    assert worst_m <= EXPERT_TRACKING_BOUND_M[env_name], f"gripper {worst_m * 1e3:.3f} mm from its set-point"
 
 
 def test_grasp_lift_5cm_and_carry_03m_at_half_a_metre_per_second():
