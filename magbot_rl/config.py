@@ -157,14 +157,26 @@ def config_from_dict(data: Any, name: str | None = None) -> TrainConfig:
     return config
 
 
+CONFIGS = Path(__file__).parent / "configs"  # the packaged configs; the repository's configs/ links here
+DEFAULT_CONFIG = CONFIGS / "reach_ppo.yaml"  # what ``python train.py`` trains
+
+
+def packaged_configs() -> list[str]:
+    """Names of the configs that ship with the package (``reach_ppo``, ...)."""
+    return sorted(p.stem for p in CONFIGS.glob("*.yaml"))
+
+
 def load_config(path: str | Path | None, overrides: list[str] = ()) -> TrainConfig:
-    """Read a YAML config (None: the defaults), apply ``key=value`` overrides, validate."""
+    """Read a YAML config (a file, or the name of a packaged config such as ``transport_sac``; None: the
+    TrainConfig defaults), apply ``key=value`` overrides, validate."""
     data: dict = {}
     name = "default"
     if path is not None:
         path = Path(path)
+        if not path.is_file() and str(path) in packaged_configs():
+            path = CONFIGS / f"{path}.yaml"
         if not path.is_file():
-            raise ConfigError(f"config file {str(path)!r} does not exist")
+            raise ConfigError(f"config file {str(path)!r} does not exist; packaged configs: {packaged_configs()}")
         try:
             data = yaml.safe_load(path.read_text()) or {}
         except yaml.YAMLError as error:

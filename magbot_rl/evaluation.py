@@ -1,8 +1,10 @@
 """Evaluation of trained checkpoints and of the scripted experts (the logic behind ``eval.py``).
 
 Metrics per run of N seeded episodes: success rate with a 95 % Wilson interval, return mean and std, episode
-length, collisions per episode by kind, simulated time per successful task and the products per hour it gives
-(the paper's measure), and the gripper tracking error (measured gripper point to its set-point, every step).
+length, collisions per episode by kind, the mean simulated duration of a successful episode (the paper's time per
+task), the throughput (successes per hour of all the simulated time, failed episodes included), and the gripper
+tracking error (measured gripper point to its set-point, every step). Policies act deterministically (their mean
+action) unless asked to sample, as training's own evaluations do.
 """
 
 from __future__ import annotations
@@ -48,12 +50,15 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
 
 
 def run_episodes(env: gym.Env, act, episodes: int, seed: int, frames: list | None = None,
-                 video_episodes: int = 0) -> list[Episode]:  # fmt: skip
+                 video_episodes: int = 0, progress: bool = False) -> list[Episode]:  # fmt: skip
     """Run ``episodes`` episodes seeded ``seed, seed + 1, ...``; ``act(observation) -> action``, with
-    ``act.reset()`` (if it has one) called at each start. Frames of the first ``video_episodes`` go to ``frames``."""
+    ``act.reset()`` (if it has one) called at each start. Frames of the first ``video_episodes`` go to ``frames``;
+    ``progress`` shows a progress bar on stderr."""
+    from tqdm import tqdm
+
     sim = env.unwrapped.sim
     records = []
-    for episode in range(episodes):
+    for episode in tqdm(range(episodes), desc="episodes", unit="ep", disable=not progress, leave=False):
         observation, _ = env.reset(seed=seed + episode)
         if hasattr(act, "reset"):
             act.reset()
@@ -89,6 +94,7 @@ def summarize(records: list[Episode]) -> dict:
     tracking = np.concatenate([r.tracking_error_m for r in records]) if n else np.zeros(1)
     low, high = wilson_interval(len(successes), n)
     time_s = float(np.mean([r.time_s for r in successes])) if successes else None
+    total_s = float(sum(r.time_s for r in records))
     return {
         "episodes": n,
         "success_rate": len(successes) / n if n else 0.0,
@@ -98,8 +104,9 @@ def summarize(records: list[Episode]) -> dict:
         "episode_length_mean": float(lengths.mean()),
         "episode_length_std": float(lengths.std()),
         "collisions_per_episode": {k: float(np.mean([r.collisions[k] for r in records])) for k in COLLISION_KINDS},
-        "time_per_success_s": time_s,
-        "products_per_hour": 3600.0 / time_s if time_s else None,
+        "time_per_success_s": time_s,  # mean simulated duration of the successful episodes
+        "simulated_time_s": total_s,  # of all episodes
+        "products_per_hour": 3600.0 * len(successes) / total_s if total_s else 0.0,  # failures' time included
         "tracking_error_mean_mm": float(tracking.mean() * 1e3),
         "tracking_error_max_mm": float(tracking.max() * 1e3),
     }
@@ -114,7 +121,9 @@ def format_table(metrics: dict, title: str) -> str:
         ("episode length", f"{m['episode_length_mean']:.1f} +- {m['episode_length_std']:.1f} steps"),
         ("collisions / episode", ", ".join(f"{k} {v:.2f}" for k, v in m["collisions_per_episode"].items())),
         ("time per success", "n/a (no success)" if m["time_per_success_s"] is None else
-         f"{m['time_per_success_s']:.2f} s simulated = {m['products_per_hour']:.0f} products/h"),
+         f"{m['time_per_success_s']:.2f} s simulated (mean of the successful episodes)"),
+        ("throughput", f"{m['products_per_hour']:.0f} products/h (successes per hour of all "
+                       f"{m['simulated_time_s']:.0f} s simulated, failures included)"),
         ("gripper tracking error",
          f"mean {m['tracking_error_mean_mm']:.2f} mm, max {m['tracking_error_max_mm']:.2f} mm"),
     ]  # fmt: skip
@@ -267,7 +276,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env", help="env id (default: the run's); needed for --policy scripted")
     parser.add_argument("--env-kwargs", default=None, help="env options as a YAML mapping, e.g. '{flip: true}'")
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--deterministic", action="store_true", help="act with the policy's mean action")
+    sampling = parser.add_mutually_exclusive_group()
+    sampling.add_argument("--deterministic", dest="stochastic", action="store_false",
+                          help="act with the policy's mean action (the default, as training's evaluations do)")
+    sampling.add_argument("--stochastic", dest="stochastic", action="store_true",
+                          help="sample the policy's actions instead")  # fmt: skip
     parser.add_argument("--seed", type=int, default=1_000_000, help="first episode seed (then +1 per episode)")
     parser.add_argument("--video", help="record episodes offscreen to this .mp4")
     parser.add_argument("--video-episodes", type=int, default=2, help="episodes recorded with --video")
@@ -316,17 +329,17 @@ def evaluate_from_args(args) -> dict:
         if args.policy == "scripted":
             act, source = expert_for(env), "scripted expert"
         else:
-            act = load_policy(checkpoint, env, args.deterministic, algorithm, normalised)
+            act = load_policy(checkpoint, env, not args.stochastic, algorithm, normalised)
             source = str(args.checkpoint)
         frames: list | None = [] if args.video else None
-        records = run_episodes(env, act, args.episodes, args.seed, frames, args.video_episodes)
+        records = run_episodes(env, act, args.episodes, args.seed, frames, args.video_episodes, progress=True)
         metrics = summarize(records)
-        mode = "" if args.policy == "scripted" else ", deterministic" if args.deterministic else ", stochastic"
+        mode = "" if args.policy == "scripted" else ", stochastic" if args.stochastic else ", deterministic"
         title = f"{env_id} {env_kwargs or ''} | {source} | {args.episodes} episodes from seed {args.seed}{mode}"
         print(format_table(metrics, title))
         if args.json:
             report = {"env_id": env_id, "env_kwargs": env_kwargs, "policy": source, "seed": args.seed,
-                      "deterministic": args.deterministic, **metrics}  # fmt: skip
+                      "deterministic": args.policy == "scripted" or not args.stochastic, **metrics}  # fmt: skip
             Path(args.json).write_text(json.dumps(report, indent=2))
         if args.video:
             write_video(frames, Path(args.video), env.metadata["render_fps"])

@@ -36,13 +36,13 @@ from magbot_rl.config import (
     TrainConfig,
     algorithm_class,
     apply_override,
+    DEFAULT_CONFIG,
     config_from_dict,
     load_config,
 )
 
 CHECKPOINT_PATTERN = re.compile(r"model_(\d+)_steps\.zip$")
 ENVS_MODULE = "envs"  # the package that registers the MagBot ids; gymnasium imports it by name on make
-DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "configs" / "reach_ppo.yaml"  # python train.py
 
 
 def make_env(env_id: str, kwargs: dict):
@@ -235,8 +235,9 @@ def resolve_resume(path: Path) -> tuple[Path, Path]:
 
 
 def train(config: TrainConfig, root: str | Path = "runs", resume: str | Path | None = None,
-          command: str | None = None, progress_bar: bool = True) -> Path:  # fmt: skip
-    """Train (or resume) a run; returns its folder. Ctrl-C saves a checkpoint and returns normally."""
+          command: str | None = None, progress_bar: bool = True) -> tuple[Path, bool]:  # fmt: skip
+    """Train (or resume) a run; returns its folder and whether it finished. Ctrl-C saves a checkpoint and returns
+    normally (not finished)."""
     import torch
 
     torch.set_num_threads(config.torch_threads)
@@ -287,7 +288,7 @@ def train(config: TrainConfig, root: str | Path = "runs", resume: str | Path | N
         print(f"\ninterrupted at step {model.num_timesteps}: saved {path}")
         print(f"resume with: python train.py --resume {run_dir}")
         _close(venv, eval_env)
-        return run_dir
+        return run_dir, False
     model.save(run_dir / "final_model.zip")
     if not checkpoints(run_dir) or checkpoints(run_dir)[-1][0] != model.num_timesteps:  # not saved at this step yet
         save_checkpoint(model, run_dir)
@@ -296,7 +297,17 @@ def train(config: TrainConfig, root: str | Path = "runs", resume: str | Path | N
     elapsed = time.perf_counter() - started
     print(f"trained {model.num_timesteps} steps ({remaining} in {elapsed:.0f} s): {run_dir / 'final_model.zip'}")
     _close(venv, eval_env)
-    return run_dir
+    return run_dir, True
+
+
+def final_evaluation(run_dir: Path, episodes: int) -> int:
+    """Evaluate a finished run as ``eval.py`` does (its best model, deterministic, on seeds training never used),
+    writing ``evaluation.json``, ``curves.png`` and ``evaluation.mp4`` into the run folder; returns eval's exit code."""
+    from magbot_rl.evaluation import main as evaluate
+
+    print(f"evaluating {run_dir} over {episodes} episodes (python eval.py {run_dir} --episodes {episodes})")
+    return evaluate([str(run_dir), "--episodes", str(episodes), "--json", str(run_dir / "evaluation.json"),
+                     "--plot", str(run_dir / "curves.png"), "--video", str(run_dir / "evaluation.mp4")])  # fmt: skip
 
 
 def _close(*vec_envs) -> None:
@@ -312,13 +323,16 @@ def main(argv: list[str] | None = None) -> int:
     import argparse
 
     parser = argparse.ArgumentParser(description="Train a policy on a MagBot environment from a YAML config.")
-    parser.add_argument("config", nargs="?", help="YAML config (default: configs/reach_ppo.yaml)")
+    parser.add_argument("config", nargs="?",
+                        help="YAML config file, or a packaged config's name (default: reach_ppo)")  # fmt: skip
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a config key, e.g. --set total_timesteps=1000 --set env.n_envs=2")  # fmt: skip
     parser.add_argument("--seed", type=int, help="shorthand for --set seed=N")
     parser.add_argument("--run-dir", default="runs", help="root folder of the runs (default: runs)")
     parser.add_argument("--resume", help="a run folder (its newest checkpoint) or a checkpoint to continue")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-eval", action="store_true",
+                        help="skip the evaluation of the finished run (eval.episodes episodes, with curves and video)")
     args = parser.parse_args(argv)
     overrides = args.set + ([f"seed={args.seed}"] if args.seed is not None else [])
     try:
@@ -331,10 +345,11 @@ def main(argv: list[str] | None = None) -> int:
                 saved = apply_override(saved, override)
             config = config_from_dict(saved)
         else:
-            default = DEFAULT_CONFIG if DEFAULT_CONFIG.is_file() else None  # None: TrainConfig's own defaults
-            config = load_config(args.config or default, overrides)
-        train(config, args.run_dir, args.resume, progress_bar=not args.no_progress)
+            config = load_config(args.config or DEFAULT_CONFIG, overrides)
+        run_dir, finished = train(config, args.run_dir, args.resume, progress_bar=not args.no_progress)
     except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    if finished and not args.no_eval:
+        return final_evaluation(run_dir, config.eval.episodes)
     return 0

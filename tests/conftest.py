@@ -10,7 +10,7 @@ import pytest  # noqa: E402
 from magbot_rl.model.layout import TileLayout
 from magbot_rl.model.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig
 
-# Accuracy the simulation must reach 2 s after a command: 1 mm, 0.5 deg, 0.5 mm of finger opening.
+# Accuracy the simulation must reach 2 s after a command: 1 mm (3-D distance), 0.5 deg, 0.5 mm of finger opening.
 POSITION_TOL_M = 1e-3
 ANGLE_TOL_RAD = np.radians(0.5)
 FINGER_TOL_M = 0.5e-3
@@ -22,9 +22,9 @@ CUBE_XYZ = (0.40, 0.55, 0.168)
 def assert_pose_close(measured: np.ndarray, expected: np.ndarray) -> None:
     """Gripper pose within the tracking tolerances, with a readable message."""
     error = measured - expected
-    position, angles, finger = np.abs(error[:3]).max(), np.abs(error[3:6]).max(), abs(error[6])
+    position, angles, finger = np.linalg.norm(error[:3]), np.abs(error[3:6]).max(), abs(error[6])
     assert position <= POSITION_TOL_M and angles <= ANGLE_TOL_RAD and finger <= FINGER_TOL_M, (
-        f"pose error {error.round(5).tolist()} (max position {position * 1e3:.3f} mm, angle "
+        f"pose error {error.round(5).tolist()} (position {position * 1e3:.3f} mm, angle "
         f"{np.degrees(angles):.3f} deg, finger {finger * 1e3:.3f} mm) for target {expected.round(4).tolist()}"
     )
 

@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from magbot_rl.config import ConfigError, load_config
-from magbot_rl.evaluation import wilson_interval
+from magbot_rl.evaluation import Episode, summarize, wilson_interval
 from magbot_rl.tasks import COLLISION_KINDS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -87,7 +87,7 @@ def test_train_checkpoint_resume_eval(tmp_path, config, extra):
     assert list(evaluations["timesteps"]) == [128, 256, 384, 512]  # the history was kept
 
     report, video, plot = tmp_path / "eval.json", tmp_path / "episodes.mp4", tmp_path / "curves.png"
-    evaluated = run("eval.py", str(run_dir), "--episodes", "2", "--deterministic", "--json", str(report),
+    evaluated = run("eval.py", str(run_dir), "--episodes", "2", "--json", str(report),
                     "--video", str(video), "--video-episodes", "1", "--plot", str(plot))  # fmt: skip
     assert evaluated.returncode == 0, evaluated.stderr[-3000:]
     metrics = json.loads(report.read_text())
@@ -103,8 +103,19 @@ def test_eval_scripted_expert_reports_the_papers_measure(tmp_path):
     result = run("eval.py", "--policy", "scripted", "--env", "MagBot/Reach-v0", "--episodes", "3", "--json", report)
     assert result.returncode == 0, result.stderr[-3000:]
     metrics = json.loads(report.read_text())
-    assert metrics["success_rate"] == 1.0 and metrics["time_per_success_s"] > 0
-    assert metrics["products_per_hour"] == pytest.approx(3600 / metrics["time_per_success_s"])
+    assert metrics["success_rate"] == 1.0 and metrics["time_per_success_s"] > 0 and metrics["deterministic"]
+    assert metrics["products_per_hour"] == pytest.approx(3600 / metrics["time_per_success_s"])  # no failure
+
+
+def test_throughput_counts_the_time_of_failed_episodes():
+    # One success after 10 s and one failure after 30 s: 1 product per 40 s is 90 per hour; a success takes 10 s.
+    episodes = [Episode(True, 0.0, 250, dict.fromkeys(COLLISION_KINDS, 0), 10.0, [0.001]),
+                Episode(False, 0.0, 750, dict.fromkeys(COLLISION_KINDS, 0), 30.0, [0.003])]  # fmt: skip
+    metrics = summarize(episodes)
+    assert metrics["products_per_hour"] == pytest.approx(90.0)
+    assert metrics["time_per_success_s"] == pytest.approx(10.0)
+    assert metrics["success_rate"] == 0.5 and metrics["tracking_error_mean_mm"] == pytest.approx(2.0)
+    assert summarize(episodes[1:])["products_per_hour"] == 0.0
 
 
 def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
@@ -206,3 +217,21 @@ def test_wilson_interval():
     low, high = wilson_interval(95, 100)
     assert low == pytest.approx(0.8883, abs=1e-3) and high == pytest.approx(0.9785, abs=1e-3)
     assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
+
+
+def test_an_installed_package_trains_the_same_default_config(tmp_path):
+    # A regular (non-editable) install, imported from elsewhere, finds the default config and the packaged ones.
+    built = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
+                            "--target", str(tmp_path / "site"), str(ROOT)],
+                           capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert built.returncode == 0, built.stderr[-3000:]
+    probe = ("from magbot_rl.config import DEFAULT_CONFIG, load_config; import magbot_rl; "
+             "c = load_config(DEFAULT_CONFIG); t = load_config('transport_sac'); "
+             "print(magbot_rl.__file__, c.algorithm.name, c.env.id, t.env.id)")  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": str(tmp_path / "site")}
+    result = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr[-3000:]
+    location, algorithm, env_id, transport = result.stdout.split()
+    assert location.startswith(str(tmp_path / "site"))
+    assert (algorithm, env_id, transport) == ("PPO", "MagBot/Reach-v0", "MagBot/Transport-v0")
+    assert load_config(ROOT / "configs" / "reach_ppo.yaml") == load_config("reach_ppo")
