@@ -1,5 +1,10 @@
 """magbot-rl: simulation, kinematics and control of the Gripper MagBot on Beckhoff XPlanar movers."""
 
+# ruff: noqa: E402 (the imports below load mujoco, which reads MUJOCO_GL once: choose it first)
+from magbot_rl.rendering import choose_gl_backend
+
+choose_gl_backend()
+
 from magbot_rl.control.planner import MotionLimits
 from magbot_rl.model.constants import GEOMETRY, MOVER, MagBotGeometry, MoverSpec
 from magbot_rl.model.kinematics import (
