@@ -1,5 +1,5 @@
 """Evaluate a checkpoint or the scripted expert: ``python eval.py RUN_DIR_or_CHECKPOINT [--episodes 100]
-[--deterministic] [--seed N] [--video PATH.mp4] [--json PATH] [--plot PATH.png]``, or
+[--stochastic] [--seed N] [--video PATH.mp4] [--json PATH] [--plot PATH.png]``, or
 ``python eval.py --policy scripted --env ID``."""
 
 import sys

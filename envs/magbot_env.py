@@ -17,6 +17,7 @@ import numpy as np
 
 from magbot_rl.control.action_maps import ACTION_MODES, make_action_map
 from magbot_rl.control.planner import MotionLimits
+from magbot_rl.rendering import HumanViewer
 from magbot_rl.sim.simulation import Simulation
 from magbot_rl.tasks import TASKS
 
@@ -75,7 +76,7 @@ class MagBotEnv(gym.Env):
         else:
             self.observation_space = observation
         self._renderer: mujoco.Renderer | None = None
-        self._viewer = None
+        self._viewer: HumanViewer | None = None
         self._steps = 0
 
     @property
@@ -106,9 +107,10 @@ class MagBotEnv(gym.Env):
         super().reset(seed=seed)
         self.task.start(self.sim, self.np_random, self.task.check_options(options))
         self._steps = 0
+        observation = self._observe()
         if self.render_mode == "human":
             self.render()
-        return self._observe(), {"is_success": False}
+        return observation, {"is_success": False}
 
     def step(self, action):
         report = self.action_map.apply(self.magbot, action)  # ValueError for NaN, inf or a wrong shape only
@@ -147,11 +149,9 @@ class MagBotEnv(gym.Env):
                 self._renderer = mujoco.Renderer(self.sim.model, *self._size)
             self._renderer.update_scene(self.sim.data, camera="overview")
             return self._renderer.render()
-        if self.render_mode == "human":
+        if self.render_mode == "human":  # a window in real time; DisplayUnavailableError without a display
             if self._viewer is None:
-                from mujoco import viewer  # needs a display; imported only when asked for
-
-                self._viewer = viewer.launch_passive(self.sim.model, self.sim.data)
+                self._viewer = HumanViewer(self.sim.model, self.sim.data, fps=self.metadata["render_fps"])
             self._viewer.sync()
         return None
 
@@ -161,7 +161,7 @@ class MagBotEnv(gym.Env):
             self._renderer = None
         if self._viewer is not None:
             self._viewer.close()
-            self._viewer = None
+            self._viewer: HumanViewer | None = None
 
 
 class MagBotGoalEnv(MagBotEnv):

@@ -34,6 +34,27 @@ viewer.close()
 print("closed")
 """
 
+# The env renders itself in reset and step (Gymnasium's convention for render_mode="human").
+OPEN_ENV = """
+import sys
+import gymnasium
+from magbot_rl.rendering import DisplayUnavailableError
+
+env = gymnasium.make("envs:MagBot/Reach-v0", render_mode="human")
+try:
+    env.reset(seed=0)
+except DisplayUnavailableError as error:
+    print("refused:", error)
+    sys.exit(0)
+for _ in range(5):
+    env.step(env.action_space.sample())
+viewer = env.unwrapped._viewer
+print("synced, running:", viewer is not None and viewer.is_running, flush=True)
+sys.stdin.readline()  # the test takes its screenshot now
+env.close()
+print("closed")
+"""
+
 
 def _environment(**variables: str) -> dict[str, str]:
     """This process's environment without display or backend settings, plus ``variables``."""
@@ -80,12 +101,13 @@ def xvfb(tmp_path):
         server.wait(timeout=10)
 
 
+@pytest.mark.parametrize("code", [OPEN_VIEWER, OPEN_ENV], ids=["viewer", "env"])
 @pytest.mark.parametrize("mujoco_gl", [None, "egl"], ids=["unset", "egl"])  # the viewer draws through GLFW anyway
-def test_human_viewer_draws_under_xvfb(xvfb, mujoco_gl):
+def test_human_viewer_draws_under_xvfb(xvfb, mujoco_gl, code):
     display, screen_file = xvfb
     assert _colours_on_screen(screen_file) == 1
     environment = _environment(DISPLAY=display, **({"MUJOCO_GL": mujoco_gl} if mujoco_gl else {}))
-    viewer = _python(OPEN_VIEWER, environment, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
+    viewer = _python(code, environment, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         said = viewer.stdout.readline()
         assert said == "synced, running: True\n", said + viewer.stderr.read()
@@ -102,10 +124,11 @@ def test_human_viewer_draws_under_xvfb(xvfb, mujoco_gl):
     assert viewer.returncode == 0 and out == "closed\n", out + err
 
 
+@pytest.mark.parametrize("code", [OPEN_VIEWER, OPEN_ENV], ids=["viewer", "env"])
 @pytest.mark.parametrize("display", [None, ":99999"])  # no display at all; one that nothing serves
-def test_human_viewer_without_a_display_raises(display):
+def test_human_viewer_without_a_display_raises(display, code):
     environment = _environment(**({"DISPLAY": display} if display else {}))
-    viewer = _python(OPEN_VIEWER, environment, stderr=subprocess.STDOUT)
+    viewer = _python(code, environment, stderr=subprocess.STDOUT)
     out, _ = viewer.communicate(timeout=120)
     assert viewer.returncode == 0, out  # GLFW's failure inside launch_passive would have exited with 1
     assert out.startswith("refused: render_mode='human' needs a display: GLFW could not be initialised"), out
