@@ -53,12 +53,13 @@ def run_episodes(env: gym.Env, act, episodes: int, seed: int, frames: list | Non
                  video_episodes: int = 0, progress: bool = False) -> list[Episode]:  # fmt: skip
     """Run ``episodes`` episodes seeded ``seed, seed + 1, ...``; ``act(observation) -> action``, with
     ``act.reset()`` (if it has one) called at each start. Frames of the first ``video_episodes`` go to ``frames``;
-    ``progress`` shows a progress bar on stderr."""
+    ``progress`` shows a progress bar where stderr is a terminal."""
     from tqdm import tqdm
 
     sim = env.unwrapped.sim
     records = []
-    for episode in tqdm(range(episodes), desc="episodes", unit="ep", disable=not progress, leave=False):
+    for episode in tqdm(range(episodes), desc="episodes", unit="ep", disable=None if progress else True,
+                        leave=False):  # fmt: skip
         observation, _ = env.reset(seed=seed + episode)
         if hasattr(act, "reset"):
             act.reset()
@@ -281,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
                           help="act with the policy's mean action (the default, as training's evaluations do)")
     sampling.add_argument("--stochastic", dest="stochastic", action="store_true",
                           help="sample the policy's actions instead")  # fmt: skip
+    parser.set_defaults(stochastic=False)
     parser.add_argument("--seed", type=int, default=1_000_000, help="first episode seed (then +1 per episode)")
     parser.add_argument("--video", help="record episodes offscreen to this .mp4")
     parser.add_argument("--video-episodes", type=int, default=2, help="episodes recorded with --video")

@@ -91,7 +91,7 @@ def test_train_checkpoint_resume_eval(tmp_path, config, extra):
                     "--video", str(video), "--video-episodes", "1", "--plot", str(plot))  # fmt: skip
     assert evaluated.returncode == 0, evaluated.stderr[-3000:]
     metrics = json.loads(report.read_text())
-    assert metrics["episodes"] == 2 and 0.0 <= metrics["success_rate"] <= 1.0
+    assert metrics["episodes"] == 2 and 0.0 <= metrics["success_rate"] <= 1.0 and metrics["deterministic"]
     assert set(metrics["collisions_per_episode"]) == set(COLLISION_KINDS)
     assert 0.0 < metrics["tracking_error_mean_mm"] < 50.0
     assert "success rate" in evaluated.stdout
