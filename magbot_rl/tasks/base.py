@@ -103,9 +103,9 @@ class Task:
         return {k: self.reset_options[k].validate(k, v) for k, v in options.items()}
 
     def start(self, sim: Simulation, rng: np.random.Generator, options: dict[str, np.ndarray]) -> None:
-        """Start the episode: start pose, objects, goal (into ``self.goal``). Everything is drawn from ``rng`` in
-        the same order whatever ``options`` (checked by :meth:`check_options`) pin, then the pinned values replace
-        the drawn ones; a pinned value that the task cannot start from raises ValueError before the scene moves."""
+        """Start the episode: start pose, objects, goal (into ``self.goal``), drawn from ``rng`` except what
+        ``options`` (checked by :meth:`check_options`) pin; a pinned value that the task cannot start from raises
+        ValueError before the scene moves."""
         raise NotImplementedError
 
     def before_step(self, sim: Simulation, step: int) -> None:
