@@ -8,7 +8,9 @@
        gear1 = -s1 (alpha + beta),  gear2 = s2 (alpha - beta),  gear3 = s3 f + alpha,
      with the finger opening f the sum of the two finger drive slides (kept equal by a joint equality).
      The link bodies are modelled with zero joint angle = link vertical; reset poses set the real angles.
-     Pads ride on stiff springs (the TPU fingers' compliance), so a grasp has a bounded squeeze force. -->
+     Pads ride on stiff springs (the TPU fingers' compliance) with 4 mm of travel, so a grasp squeezes with at most
+     4 N per pad while the commanded opening is 8 mm or more on the 16 mm cube; closed further, the pads sit on their
+     stops and the lead screw squeezes the cube with kN, until the soft contacts and gear-train constraints give. -->
 <mujoco model="gripper_magbot">
   <compiler angle="radian" autolimits="true"/>
   <default>
@@ -25,9 +27,17 @@
         <geom type="capsule" size="0.007" rgba="0.9 0.45 0.1 1"/>
       </default>
       <default class="pad">
-        <!-- contype 8 = finger pads; conaffinity: tiles (1), movers (2), MagBot parts (4), pads (8), objects (16). -->
-        <geom type="box" contype="8" conaffinity="31" condim="4" friction="1.2 0.02 0.002" solref="0.004 1"
-              solimp="0.95 0.99 0.0005" rgba="0.15 0.15 0.15 1"/>
+        <!-- The pad's 4 mm travel on its spring ends at a hard stop: MuJoCo's default soft limit let a finger
+             closing on the cube push the pad 7.7 mm. -->
+        <joint type="slide" range="-0.001 0.004" stiffness="1000" damping="1" solreflimit="0.002 1"
+               solimplimit="0.9999 0.9999 0.001"/>
+        <!-- contype 8 = finger pads; conaffinity: tiles (1), movers (2), MagBot parts (4), pads (8), objects (16).
+             Near-rigid contacts, as the pad's own parameters (priority 1: not mixed with the other geom's; its
+             friction is the larger anyway): the compliance is the spring above, and MuJoCo's soft friction lets a
+             held load creep at a rate that grows with (1 - impedance) and the time constant. Mixed with the cube's
+             defaults a 0.2 kg payload sank 0.94 mm in 10 s; with these 0.03 mm. -->
+        <geom type="box" contype="8" conaffinity="31" condim="4" friction="1.2 0.02 0.002" priority="1"
+              solref="0.002 1" solimp="0.995 0.995 0.001" rgba="0.15 0.15 0.15 1"/>
       </default>
     </default>
   </default>
@@ -99,8 +109,7 @@
             <geom name="finger_left" class="visual" type="box" size="0.002 0.006 0.004" pos="-0.004 0 -0.011"
                   mass="0.01"/>
             <body name="pad_left">
-              <joint name="pad_left" type="slide" axis="-1 0 0" range="-0.001 0.004" stiffness="1000"
-                     damping="1"/>
+              <joint name="pad_left" class="pad" axis="-1 0 0"/>
               <geom name="pad_left" class="pad" size="0.0015 0.008 0.009" pos="-0.0015 0 0" mass="0.0075"/>
               <site name="pad_left" size="0.001"/>
             </body>
@@ -110,8 +119,7 @@
             <geom name="finger_right" class="visual" type="box" size="0.002 0.006 0.004" pos="0.004 0 -0.011"
                   mass="0.01"/>
             <body name="pad_right">
-              <joint name="pad_right" type="slide" axis="1 0 0" range="-0.001 0.004" stiffness="1000"
-                     damping="1"/>
+              <joint name="pad_right" class="pad" axis="1 0 0"/>
               <geom name="pad_right" class="pad" size="0.0015 0.008 0.009" pos="0.0015 0 0" mass="0.0075"/>
               <site name="pad_right" size="0.001"/>
             </body>

@@ -84,7 +84,8 @@
           <geom size="0.007 0 0" type="capsule" rgba="0.9 0.45 0.1 1"/>
         </default>
         <default class="magbot0/pad">
-          <geom type="box" contype="8" conaffinity="31" condim="4" friction="1.2 0.02 0.002" solref="0.004" solimp="0.95 0.99 0.0005" rgba="0.15 0.15 0.15 1"/>
+          <joint type="slide" solreflimit="0.002" solimplimit="0.9999 0.9999" stiffness="1000" range="-0.001 0.004" damping="1"/>
+          <geom type="box" contype="8" conaffinity="31" condim="4" priority="1" friction="1.2 0.02 0.002" solref="0.002" solimp="0.995 0.995" rgba="0.15 0.15 0.15 1"/>
         </default>
       </default>
     </default>
@@ -244,7 +245,7 @@
             <joint name="magbot0/finger_left" type="slide" range="-0.0005 0.009" axis="-1 0 0"/>
             <geom name="magbot0/finger_left" class="magbot0/visual" size="0.002 0.006 0.004" pos="-0.004 0 -0.011" type="box" mass="0.01"/>
             <body name="magbot0/pad_left">
-              <joint name="magbot0/pad_left" type="slide" stiffness="1000" range="-0.001 0.004" damping="1" axis="-1 0 0"/>
+              <joint name="magbot0/pad_left" class="magbot0/pad" axis="-1 0 0"/>
               <geom name="magbot0/pad_left" class="magbot0/pad" size="0.0015 0.008 0.009" pos="-0.0015 0 0" mass="0.0075"/>
               <site name="magbot0/pad_left" size="0.001"/>
             </body>
@@ -253,7 +254,7 @@
             <joint name="magbot0/finger_right" type="slide" range="-0.0005 0.009" axis="1 0 0"/>
             <geom name="magbot0/finger_right" class="magbot0/visual" size="0.002 0.006 0.004" pos="0.004 0 -0.011" type="box" mass="0.01"/>
             <body name="magbot0/pad_right">
-              <joint name="magbot0/pad_right" type="slide" stiffness="1000" range="-0.001 0.004" damping="1" axis="1 0 0"/>
+              <joint name="magbot0/pad_right" class="magbot0/pad" axis="1 0 0"/>
               <geom name="magbot0/pad_right" class="magbot0/pad" size="0.0015 0.008 0.009" pos="0.0015 0 0" mass="0.0075"/>
               <site name="magbot0/pad_right" size="0.001"/>
             </body>
