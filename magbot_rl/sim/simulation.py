@@ -425,13 +425,14 @@ class Simulation:
         """Start with a cube held: put it between the pads of a MagBot at rest, pads pressed onto its faces.
 
         The cube takes the gripper's orientation; the pads' springs take up the difference between the commanded
-        opening and the cube's 16 mm, so the grip holds from the first step.
+        opening and the cube's 16 mm (up to their travel), so the grip holds from the first step.
         """
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, self.magbots[magbot].gripper_rotation().ravel())
         squeeze = max(0.5 * (2 * CUBE_HALF_M - self.magbots[magbot].gripper_target()[6]), 0.0)
         for side in ("left", "right"):  # the pads ride below the gripper site, which stays where it is
-            self.data.qpos[self._index.magbot_joints[magbot][f"pad_{side}"][0]] = squeeze
+            travel = self.model.joint(f"magbot{magbot}/pad_{side}").range[1]  # no further than their stops
+            self.data.qpos[self._index.magbot_joints[magbot][f"pad_{side}"][0]] = min(squeeze, travel)
         self.place_cube(self.data.site_xpos[self._index.gripper_site[magbot]].copy(), quat, cube)
 
     def move_pedestal(self, centre_xy_m: np.ndarray, pedestal: int = 0) -> None:
