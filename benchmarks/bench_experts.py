@@ -59,8 +59,10 @@ def main() -> None:
             collisions = sum(m["collisions_per_episode"].values()) * m["episodes"]
             print(f"{env_id:24s} {label:22s} {scale:6.2f} {m['success_rate']:8.0%} {m['episode_length_mean']:7.1f} "
                   f"{seconds:14.2f} {m['products_per_hour']:11.0f} {collisions:11.0f}")  # fmt: skip
-    print(f"{args.episodes} episodes each, {args.actions} actions; s per success: mean simulated duration of the "
-          "successful episodes; products/h: successes per hour of all simulated time, failures included")
+    print(
+        f"{args.episodes} episodes each, {args.actions} actions; s per success: mean simulated duration of the "
+        "successful episodes; products/h: successes per hour of all simulated time, failures included"
+    )
 
 
 if __name__ == "__main__":

@@ -278,8 +278,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env-kwargs", default=None, help="env options as a YAML mapping, e.g. '{flip: true}'")
     parser.add_argument("--episodes", type=int, default=100)
     sampling = parser.add_mutually_exclusive_group()
-    sampling.add_argument("--deterministic", dest="stochastic", action="store_false",
-                          help="act with the policy's mean action (the default, as training's evaluations do)")
+    sampling.add_argument(
+        "--deterministic",
+        dest="stochastic",
+        action="store_false",
+        help="act with the policy's mean action (the default, as training's evaluations do)",
+    )
     sampling.add_argument("--stochastic", dest="stochastic", action="store_true",
                           help="sample the policy's actions instead")  # fmt: skip
     parser.set_defaults(stochastic=False)

@@ -31,12 +31,12 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
 from magbot_rl.config import (
+    DEFAULT_CONFIG,
     OFF_POLICY,
     ConfigError,
     TrainConfig,
     algorithm_class,
     apply_override,
-    DEFAULT_CONFIG,
     config_from_dict,
     load_config,
 )
@@ -331,8 +331,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--run-dir", default="runs", help="root folder of the runs (default: runs)")
     parser.add_argument("--resume", help="a run folder (its newest checkpoint) or a checkpoint to continue")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.add_argument("--no-eval", action="store_true",
-                        help="skip the evaluation of the finished run (eval.episodes episodes, with curves and video)")
+    parser.add_argument(
+        "--no-eval",
+        action="store_true",
+        help="skip the evaluation of the finished run (eval.episodes episodes, with curves and video)",
+    )
     args = parser.parse_args(argv)
     overrides = args.set + ([f"seed={args.seed}"] if args.seed is not None else [])
     try:
