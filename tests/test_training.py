@@ -125,6 +125,8 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
          "--set", "eval.every_steps=0", "--set", "algorithm.kwargs.learning_starts=50", "--run-dir", str(tmp_path),
          "--no-progress"],
         cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        # A suite started in the background (nohup, &) ignores SIGINT, and a child would inherit that: restore it.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     deadline = time.time() + 300
     monitor = None
