@@ -15,6 +15,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from magbot_rl.config import ENV_OPTIONS
 from magbot_rl.control.action_maps import ACTION_MODES, make_action_map
 from magbot_rl.control.planner import MotionLimits
 from magbot_rl.rendering import HumanViewer
@@ -51,8 +52,7 @@ class MagBotEnv(gym.Env):
         try:
             self.task = tasks[task](**task_options)
         except TypeError as error:
-            env_options = ["action_mode", "axes", "render_mode", "width", "height", "motion_limits", "yaw_torque_nm"]
-            raise TypeError(f"{error}; environment options: {env_options}") from None
+            raise TypeError(f"{error}; environment options: {list(ENV_OPTIONS)}") from None
         self.action_mode = action_mode
         self.axes = tuple(axes) if axes is not None else self.task.default_axes
         self.action_map = make_action_map(action_mode, self.axes, self.task.needs_mode_switch)

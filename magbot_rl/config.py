@@ -60,6 +60,18 @@ MANAGED_KWARGS = ("policy", "env", "policy_kwargs", "replay_buffer_class", "repl
                   "device", "tensorboard_log", "verbose", "action_noise", "_init_setup_model")  # fmt: skip
 
 
+# The env's own options (besides the task's), with the YAML types allowed for them.
+ENV_OPTIONS: dict[str, tuple[type, ...]] = {
+    "action_mode": (str,),
+    "axes": (list,),
+    "render_mode": (str, type(None)),
+    "width": (int,),
+    "height": (int,),
+    "motion_limits": (dict, type(None)),
+    "yaw_torque_nm": (float, int, type(None)),
+}
+
+
 class ConfigError(ValueError):
     """A config key with an unknown name, a wrong type or a value outside what is allowed."""
 
@@ -264,15 +276,14 @@ def _choice(path: str, value: Any, allowed: tuple) -> None:
 
 def _check_env_kwargs(kwargs: dict, task: type) -> None:
     from magbot_rl.control.action_maps import ACTION_MODES
+    from magbot_rl.control.planner import MotionLimits
     from magbot_rl.model.kinematics import POSE_FIELDS
 
-    env_options = {"action_mode": (str,), "axes": (list,), "render_mode": (str, type(None)), "width": (int,),
-                   "height": (int,)}  # fmt: skip
     task_fields = {f.name: f for f in dataclasses.fields(task.config_type)}
     for key, value in kwargs.items():
         where = f"env.kwargs.{key}"
-        if key in env_options:
-            _check_type(where, value, env_options[key])
+        if key in ENV_OPTIONS:
+            _check_type(where, value, ENV_OPTIONS[key])
         elif key in task_fields:
             default = task_fields[key].default
             if isinstance(default, float):
@@ -280,7 +291,11 @@ def _check_env_kwargs(kwargs: dict, task: type) -> None:
             else:
                 _check_type(where, value, (list,) if isinstance(default, tuple) else (type(default),))
         else:
-            raise ConfigError(f"unknown config key '{where}'; allowed: {sorted(env_options) + sorted(task_fields)}")
+            raise ConfigError(f"unknown config key '{where}'; allowed: {sorted(ENV_OPTIONS) + sorted(task_fields)}")
+    limit_fields = [f.name for f in dataclasses.fields(MotionLimits)]
+    for key, value in (kwargs.get("motion_limits") or {}).items():
+        _choice("env.kwargs.motion_limits", key, limit_fields)
+        _check_type(f"env.kwargs.motion_limits.{key}", value, (float, int))
     if "action_mode" in kwargs:
         _choice("env.kwargs.action_mode", kwargs["action_mode"], ACTION_MODES)
     for axis in kwargs.get("axes", ()):
