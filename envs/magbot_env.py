@@ -176,7 +176,12 @@ class MagBotGoalEnv(MagBotEnv):
         achieved, desired = np.asarray(achieved_goal, float), np.asarray(desired_goal, float)
         batched = achieved.ndim > 1
         achieved, desired = np.atleast_2d(achieved), np.atleast_2d(desired)
-        infos = list(info) if batched else [info]
+        infos = [info] if isinstance(info, dict) else list(info)
+        if len(infos) != len(achieved) or not all(isinstance(i, dict) and "released" in i for i in infos):
+            raise ValueError(
+                f"compute_reward needs one step info (a dict with 'released', as step() returns) per goal: got "
+                f"{len(infos)} for {len(achieved)} goals"
+            )
         released = np.array([i["released"] for i in infos], dtype=bool)
         goal_terms = self.task.goal_terms(achieved, desired, self.task.success(achieved, desired, released))
         goal_keys = {f"reward_{k}" for k in goal_terms}

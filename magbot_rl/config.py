@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import math
 import types
 import typing
 from dataclasses import dataclass, field
@@ -293,9 +294,16 @@ def _check_env_kwargs(kwargs: dict, task: type) -> None:
         else:
             raise ConfigError(f"unknown config key '{where}'; allowed: {sorted(ENV_OPTIONS) + sorted(task_fields)}")
     limit_fields = [f.name for f in dataclasses.fields(MotionLimits)]
-    for key, value in (kwargs.get("motion_limits") or {}).items():
+    limits = kwargs.get("motion_limits") or {}
+    for key in limits:
         _choice("env.kwargs.motion_limits", key, limit_fields)
-        _check_type(f"env.kwargs.motion_limits.{key}", value, (float, int))
+    positive = [(f"env.kwargs.motion_limits.{k}", v) for k, v in limits.items()]
+    if kwargs.get("yaw_torque_nm") is not None:
+        positive.append(("env.kwargs.yaw_torque_nm", kwargs["yaw_torque_nm"]))
+    for where, value in positive:
+        _check_type(where, value, (float, int))
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"config key '{where}': must be a positive finite number, got {value!r}")
     if "action_mode" in kwargs:
         _choice("env.kwargs.action_mode", kwargs["action_mode"], ACTION_MODES)
     for axis in kwargs.get("axes", ()):

@@ -327,6 +327,9 @@ def evaluate_from_args(args) -> dict:
             raise EvalError(f"{args.checkpoint!r} is not inside a run folder (no config.yaml): pass --env ID")
         else:
             env_id = args.env
+    if args.stochastic and args.policy == "scripted":
+        raise EvalError("--stochastic samples a trained policy's actions; the scripted expert has none to sample")
+    env_kwargs.pop("render_mode", None)  # eval.py renders when --video asks for it
     if args.plot and run_dir is None:
         raise EvalError("--plot draws a training run's curves: give a run folder or a checkpoint inside one")
     config_from_dict({"env": {"id": env_id, "kwargs": env_kwargs}})  # the same checks as train.py's
@@ -347,6 +350,7 @@ def evaluate_from_args(args) -> dict:
             report = {"env_id": env_id, "env_kwargs": env_kwargs, "policy": source, "seed": args.seed,
                       "deterministic": args.policy == "scripted" or not args.stochastic, **metrics}  # fmt: skip
             Path(args.json).write_text(json.dumps(report, indent=2))
+            print(f"metrics: {args.json}")
         if args.video:
             write_video(frames, Path(args.video), env.metadata["render_fps"])
             print(f"video: {args.video} ({len(frames)} frames)")

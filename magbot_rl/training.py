@@ -301,13 +301,28 @@ def train(config: TrainConfig, root: str | Path = "runs", resume: str | Path | N
 
 
 def final_evaluation(run_dir: Path, episodes: int) -> int:
-    """Evaluate a finished run as ``eval.py`` does (its best model, deterministic, on seeds training never used),
-    writing ``evaluation.json``, ``curves.png`` and ``evaluation.mp4`` into the run folder; returns eval's exit code."""
+    """Evaluate a finished run as ``eval.py`` does (its best model, deterministic, on eval.py's seeds, 1000000 and
+    up), writing ``evaluation.json``, ``curves.png`` and ``evaluation.mp4`` into the run folder; returns eval's exit
+    code. A failure here (no OpenGL for the video, say) is one line: the trained run is saved either way."""
     from magbot_rl.evaluation import main as evaluate
 
-    print(f"evaluating {run_dir} over {episodes} episodes (python eval.py {run_dir} --episodes {episodes})")
-    return evaluate([str(run_dir), "--episodes", str(episodes), "--json", str(run_dir / "evaluation.json"),
-                     "--plot", str(run_dir / "curves.png"), "--video", str(run_dir / "evaluation.mp4")])  # fmt: skip
+    print(
+        f"run folder: {run_dir}\nevaluating it over {episodes} episodes: python eval.py {run_dir} --episodes {episodes}"
+    )
+    outputs = [
+        "--json",
+        run_dir / "evaluation.json",
+        "--plot",
+        run_dir / "curves.png",
+        "--video",
+        run_dir / "evaluation.mp4",
+    ]
+    try:
+        return evaluate([str(run_dir), "--episodes", str(episodes), *map(str, outputs)])
+    except Exception as error:  # noqa: BLE001  (rendering and video backends raise many kinds)
+        print(f"error: the evaluation of {run_dir} failed ({type(error).__name__}: {error}); the trained run is "
+              f"saved; evaluate it with python eval.py {run_dir}", file=sys.stderr)  # fmt: skip
+        return 1
 
 
 def _close(*vec_envs) -> None:

@@ -110,6 +110,10 @@ def test_her_compute_reward_on_a_batch_equals_the_step_rewards_through_the_relea
     bonus = env.unwrapped.task.config.w_success
     paid = relabelled - batch >= bonus - 1e-9
     np.testing.assert_array_equal(paid, released & ~np.array([i["is_success"] for i in infos]))
+    last = env.unwrapped.compute_reward(achieved[-1], desired[-1], infos[-1])  # one transition, unbatched
+    assert isinstance(last, float) and last == pytest.approx(step_rewards[-1], abs=1e-12)
+    with pytest.raises(ValueError, match="one step info"):  # reset's info holds no step: no release to read
+        env.unwrapped.compute_reward(achieved[-1], desired[-1], {"is_success": False})
     env.close()
 
 

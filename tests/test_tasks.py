@@ -8,7 +8,7 @@ import pytest
 
 import envs  # noqa: F401  (registers the envs)
 from magbot_rl.experts import expert_for
-from magbot_rl.tasks.single_track import SingleTrackTask
+from magbot_rl.tasks.transport import TRANSPORT_GOAL_Y_M
 
 
 def _collision_and_workspace(config, info) -> float:
@@ -87,10 +87,19 @@ def _rollout(env, act, seed: int, steps: int):
 TASK_IDS = ["MagBot/Reach-v0", "MagBot/PickPlace-v0", "MagBot/Transport-v0", "MagBot/SingleTrack-v0"]
 
 
+# Weights other than the defaults, so that a weight the env ignored would show.
+WEIGHTS = {
+    "MagBot/Reach-v0": {"w_time": 0.25, "w_distance": 0.7, "w_success": 1.5},
+    "MagBot/PickPlace-v0": {"w_reach": 0.7, "w_distance": 1.3, "w_success": 2.5},
+    "MagBot/Transport-v0": {"w_time": 0.05, "w_progress": 0.8},
+    "MagBot/SingleTrack-v0": {"w_time": 0.05, "w_success": 4.0},
+}
+
+
 @pytest.mark.parametrize("policy", ["expert", "random"])
 @pytest.mark.parametrize("env_id", TASK_IDS)
 def test_reward_and_success_recomputed_from_public_state_equal_the_envs(env_id, policy):
-    env = gym.make(env_id)
+    env = gym.make(env_id, **WEIGHTS[env_id])
     if policy == "expert":
         act = expert_for(env)
     else:
@@ -149,22 +158,41 @@ def test_reset_options_pin_the_start_the_object_and_the_goal():
 
 def test_reach_and_traffic_options_take_effect():
     env = gym.make("MagBot/Reach-v0")
-    target = np.array([0.40, 0.40, 0.36, -0.3, 0.0, 0.0, 0.01])
     start = np.array([0.55, 0.35, 0.37, -0.2, 0.1, 0.1, 0.005])
-    obs, _ = env.reset(seed=0, options={"target_pose": target, "start_pose": start})
-    np.testing.assert_allclose(env.unwrapped.task.goal, target[:3])
+    obs, _ = env.reset(seed=0, options={"target_position_m": [0.40, 0.40, 0.36], "start_pose": start})
+    np.testing.assert_allclose(env.unwrapped.task.goal, [0.40, 0.40, 0.36])
     np.testing.assert_allclose(env.unwrapped.sim.magbots[0].gripper_target(), start)
+    with pytest.raises(ValueError, match="sets parts that this Reach does not match"):  # alpha differs from the start
+        env.reset(seed=0, options={"target_pose": [0.40, 0.40, 0.36, -0.3, 0.1, 0.1, 0.005], "start_pose": start})
+    env.close()
+    env = gym.make("MagBot/Reach-v0", orientation=True, fingers=True)
+    target = np.array([0.40, 0.40, 0.36, -0.3, 0.2, 0.1, 0.012])
+    env.reset(seed=0, options={"target_pose": target})
+    np.testing.assert_allclose(env.unwrapped.task.target_pose, target)
     env.close()
     env = gym.make("MagBot/Transport-v0")
-    env.reset(seed=0, options={"traffic_phase_m": [0.0, 1.0], "traffic_speed_m_s": [0.3, 0.3], "goal_x_m": 1.0})
-    traffic = np.array([m.pose()[0] for m in env.unwrapped.sim.free_movers])
-    np.testing.assert_allclose(traffic, [0.12, 1.12], atol=1e-9)  # 0 and 1 m along the route from x = 0.12
-    assert env.unwrapped.task.goal[0] == 1.0
+    options = {"traffic_phase_m": [0.0, 1.0], "traffic_speed_m_s": [0.2, 0.4], "goal_x_m": 1.0, "start_x_m": 0.9}
+    obs, _ = env.reset(seed=0, options=options)
+    sim = env.unwrapped.sim
+    np.testing.assert_allclose([m.pose()[0] for m in sim.free_movers], [0.12, 1.12], atol=1e-9)  # 0, 1 m along
+    np.testing.assert_allclose(sim.magbots[0].gripper_target()[0], 0.9)
+    np.testing.assert_allclose(obs[-14:-11], [1.0, TRANSPORT_GOAL_Y_M, 0.2], atol=1e-6)  # the goal, observed
+    for _ in range(25):  # 1 s holding still: the traffic moves up in x at its pinned speeds
+        env.step(np.zeros(env.action_space.shape))
+    np.testing.assert_allclose([m.velocity()[0] for m in sim.free_movers], [0.2, 0.4], atol=0.01)
+    behind = np.array([0.32, 1.52]) - [m.pose()[0] for m in sim.free_movers]  # 1 s x speed along, minus the lag
+    assert ((behind > 0) & (behind < 0.05 * np.array([0.2, 0.4]))).all(), behind  # under 50 ms behind its schedule
     env.close()
     env = gym.make("MagBot/SingleTrack-v0")
-    env.reset(seed=0, options={"oncoming_start_s": 20.0})
-    assert env.unwrapped.task.depart_s == pytest.approx(env.unwrapped.sim.time_s + 20.0)
-    assert isinstance(env.unwrapped.task, SingleTrackTask)
+    env.reset(seed=0, options={"oncoming_start_s": 1.0, "oncoming_speed_m_s": 0.5})
+    oncoming = env.unwrapped.sim.free_movers[0]
+    where, travelled = oncoming.pose()[:2], [0.0]
+    for _ in range(50):  # 2 s: it waits 1 s, then goes 0.5 m along its route (which turns a corner) in the next
+        env.step(np.zeros(env.action_space.shape))
+        travelled.append(travelled[-1] + np.linalg.norm(oncoming.pose()[:2] - where))
+        where = oncoming.pose()[:2]
+    # Its planner follows the schedule a period or so behind (and rounds the corner): 0.5 m less at most 80 ms.
+    assert travelled[24] < 1e-3 and 0.5 - 0.08 * 0.5 < travelled[-1] <= 0.5
     env.close()
 
 
@@ -183,10 +211,14 @@ def test_reach_and_traffic_options_take_effect():
 )
 def test_bad_reset_options_are_refused_with_what_is_allowed(env_id, options, message):
     env = gym.make(env_id)
-    before, _ = env.reset(seed=1)
-    with pytest.raises(ValueError, match=None) as error:
-        env.reset(seed=1, options=options)
+    env.reset(seed=1)
+    sim = env.unwrapped.sim
+    qpos, goal = sim.data.qpos.copy(), env.unwrapped.task.goal.copy()
+    with pytest.raises(ValueError) as error:
+        env.reset(seed=2, options=options)
     assert message in str(error.value)
+    np.testing.assert_array_equal(sim.data.qpos, qpos)  # refused before anything moved
+    np.testing.assert_array_equal(env.unwrapped.task.goal, goal)
     env.close()
 
 

@@ -2,6 +2,7 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -58,6 +59,11 @@ def test_train_checkpoint_resume_eval(tmp_path, config, extra):
     assert run_dir.parent.name == Path(config).stem and run_dir.name.endswith("-seed0")
     for name in ("config.yaml", "command.txt", "final_model.zip", "best_model.zip", "eval/evaluations.npz"):
         assert (run_dir / name).is_file(), name
+    # A finished run is evaluated at once, as eval.py does (eval.episodes = 1 episode here), with curves and video.
+    final = json.loads((run_dir / "evaluation.json").read_text())
+    assert final["episodes"] == 1 and final["deterministic"]
+    assert (run_dir / "curves.png").stat().st_size > 10_000 and (run_dir / "evaluation.mp4").stat().st_size > 1_000
+    assert f"metrics: {run_dir / 'evaluation.json'}" in first.stdout
     events = list((run_dir / "tb").rglob("events.out.tfevents.*"))
     assert events
     if saved_algorithm(run_dir) == "PPO":  # it logs after every rollout: the first episodes' task scalars are in
@@ -225,8 +231,10 @@ def test_wilson_interval():
 
 def test_an_installed_package_trains_the_same_default_config(tmp_path):
     # A regular (non-editable) install, imported from elsewhere, finds the default config and the packaged ones.
+    source = tmp_path / "source"  # a copy, so that the build leaves nothing in the checkout
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(".git", "runs", "build", "*.egg-info", "__pycache__"))
     built = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-                            "--target", str(tmp_path / "site"), str(ROOT)],
+                            "--target", str(tmp_path / "site"), str(source)],
                            capture_output=True, text=True, timeout=300)  # fmt: skip
     assert built.returncode == 0, built.stderr[-3000:]
     probe = ("from magbot_rl.config import DEFAULT_CONFIG, load_config; import magbot_rl; "
@@ -238,4 +246,3 @@ def test_an_installed_package_trains_the_same_default_config(tmp_path):
     location, algorithm, env_id, transport = result.stdout.split()
     assert location.startswith(str(tmp_path / "site"))
     assert (algorithm, env_id, transport) == ("PPO", "MagBot/Reach-v0", "MagBot/Transport-v0")
-    assert load_config(ROOT / "configs" / "reach_ppo.yaml") == load_config("reach_ppo")

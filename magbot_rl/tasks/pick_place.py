@@ -87,13 +87,15 @@ class PickPlaceTask(Task):
              c.start_height_m + CUBE_HALF_M + GRIP_ABOVE_CENTRE_M + rng.uniform(0.0, 0.02), HORIZONTAL, 0.0, 0.0,
              GEOMETRY.finger_opening_max_m]
         )  # fmt: skip
-        start_x = float(options.get("cube_x_m", start_x))
-        # The goal lies towards the floor's middle; a drawn goal next to a pinned cube is kept in the drawn range.
-        toward_middle = 1.0 if start_x <= np.mean(PEDESTAL_X_RANGE_M) else -1.0
-        goal_x = float(options.get("goal_x_m", np.clip(start_x + toward_middle * abs(offset_x), *PEDESTAL_X_RANGE_M)))
+        goal_x = start_x + offset_x
+        if "cube_x_m" in options:  # a drawn goal next to a pinned cube: towards the middle, kept in the drawn range
+            start_x = float(options["cube_x_m"])
+            toward_middle = 1.0 if start_x <= np.mean(PEDESTAL_X_RANGE_M) else -1.0
+            goal_x = float(np.clip(start_x + toward_middle * abs(offset_x), *PEDESTAL_X_RANGE_M))
+        goal_x = float(options.get("goal_x_m", goal_x))
         gripper[0] += start_x  # drawn as an offset from the cube
         gripper = options.get("start_pose", gripper)
-        if abs(goal_x - start_x) < MIN_PEDESTAL_GAP_M:
+        if {"cube_x_m", "goal_x_m"} & set(options) and abs(goal_x - start_x) < MIN_PEDESTAL_GAP_M:
             raise ValueError(f"goal_x_m {goal_x} must be at least {MIN_PEDESTAL_GAP_M} m from cube_x_m {start_x}")
         self.workspace_error(sim, gripper, "start_pose")
         sim.reset(magbot_poses=gripper[None])

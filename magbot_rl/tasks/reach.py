@@ -38,8 +38,9 @@ class ReachTask(Task):
     max_episode_steps = 100
     reset_options = {
         "start_pose": ResetOption("start " + POSE_OPTION_DOC, (7,)),
-        "target_pose": ResetOption("target " + POSE_OPTION_DOC + "; parts the task does not match are the start's",
-                                   (7,)),
+        "target_pose": ResetOption("target " + POSE_OPTION_DOC + "; with orientation=False or fingers=False the parts "
+                                   "not matched must be the start's", (7,)),
+        "target_position_m": ResetOption("target gripper position (x, y, z) in m; the rest is the start's", (3,)),
     }  # fmt: skip
 
     @property
@@ -61,16 +62,27 @@ class ReachTask(Task):
     def start(self, sim: Simulation, rng: np.random.Generator, options: dict[str, np.ndarray]) -> None:
         start = options["start_pose"] if "start_pose" in options else self._sample(sim, rng)
         self.workspace_error(sim, start, "start_pose")
+        if {"target_pose", "target_position_m"} <= set(options):
+            raise ValueError("give target_pose or target_position_m, not both")
         target = options["target_pose"] if "target_pose" in options else self._sample(sim, rng)
         c = self.config
         kept = self._kept(target, start)
-        while "target_pose" not in options and not (c.orientation and c.fingers):
+        if "target_pose" in options and not np.allclose(kept, target, rtol=0.0, atol=1e-9):
+            raise ValueError(
+                f"target_pose {target.tolist()} sets parts that this Reach does not match (orientation="
+                f"{c.orientation}, fingers={c.fingers}): give them the start's values {kept.tolist()}, or pin only "
+                "target_position_m"
+            )
+        if "target_position_m" in options:
+            kept[:3] = options["target_position_m"]
+        pinned = {"target_pose", "target_position_m"} & set(options)
+        while not pinned and not (c.orientation and c.fingers):
             # Draw the position anew with what the agent does not control kept from the start: always reachable.
             kept[2] = rng.uniform(GEOMETRY.z_p_min, GEOMETRY.z_p_max) + GEOMETRY.n * np.cos(kept[3]) + sim.scene.z_m
             kept[:2] = rng.uniform(0.0, 1.0, 2) * sim.scene.layout.size_m
             if int(check_workspace(kept, False, sim.scene.layout, sim.scene.z_m, mover_size_m=SAFE_MOVER_SIZE_M)) == 0:
                 break
-        self.workspace_error(sim, kept, "target_pose (with the parts the task does not match taken from the start)")
+        self.workspace_error(sim, kept, "target (with the parts the task does not match taken from the start)")
         sim.reset(magbot_poses=start[None])
         self.target_pose = kept
         self.goal = self._goal_of(kept)
