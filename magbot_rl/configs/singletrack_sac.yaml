@@ -1,7 +1,7 @@
 # SingleTrack (through the one-tile corridor past an oncoming mover) with SAC.
-# Budget: 40,000 env steps, 1371 s on the 2-core CPU machine (with another training beside it).
+# Budget: 40,000 env steps, 909 s on the 2-core CPU machine (with another training beside it).
 # Result: not learned in this budget: 0 % in every evaluation and 0 % over 50 deterministic episodes of eval.py,
-# which end in the oncoming mover (0.92 mover-mover collisions per episode); the scripted expert: 100 %.
+# which end in the oncoming mover (1.00 mover-mover collisions per episode); the scripted expert: 100 %.
 env:
   id: MagBot/SingleTrack-v0
   kwargs: {action_mode: gripper, corridor_tiles: 1}
