@@ -1,7 +1,7 @@
 # Reach with SAC (off-policy).
-# Budget: 30,000 env steps, 1091 s on the 2-core CPU machine (with two or three other jobs beside it).
-# Result: 100 % success in evaluation from 25,000 steps (885 s) on; eval.py on the run (best_model.zip): 98 % over 100
-# deterministic episodes (95 % CI 93.0 to 99.4 %). SAC needs about 3x PPO's wall time here: a gradient step per env step.
+# Budget: 30,000 env steps, 679 s on the 2-core CPU machine (with another training beside it).
+# Result: 100 % success in evaluation from 20,000 steps on; eval.py on the run (best_model.zip): 99 % over 100
+# deterministic episodes (95 % CI 94.6 to 99.8 %). SAC needs about 3x PPO's wall time here: a gradient step per env step.
 env:
   id: MagBot/Reach-v0
   kwargs: {action_mode: gripper}
