@@ -60,7 +60,7 @@ class MagBotEnv(gym.Env):
         scene = self.task.scene()
         if yaw_torque_nm is not None:
             scene = dataclasses.replace(scene, mover_yaw_torque_nm=float(yaw_torque_nm))
-        self.sim = Simulation(scene, limits=_motion_limits(motion_limits))
+        self.sim = Simulation(scene, limits=MotionLimits.from_mapping(motion_limits))
         self.magbot = self.sim.magbots[0]
         self.action_space = self.action_map.space
         low, high = self._observation_bounds()
@@ -161,7 +161,7 @@ class MagBotEnv(gym.Env):
             self._renderer = None
         if self._viewer is not None:
             self._viewer.close()
-            self._viewer: HumanViewer | None = None
+            self._viewer = None
 
 
 class MagBotGoalEnv(MagBotEnv):
@@ -190,13 +190,3 @@ class MagBotGoalEnv(MagBotEnv):
         )
         total = sum(goal_terms.values()) + other
         return total if batched else float(total[0])
-
-
-def _motion_limits(overrides: dict | None) -> MotionLimits:
-    """:class:`MotionLimits` with ``overrides`` (field name -> value) applied; ValueError naming the fields."""
-    if overrides is None:
-        return MotionLimits()
-    fields = [f.name for f in dataclasses.fields(MotionLimits)]
-    if not isinstance(overrides, dict) or set(overrides) - set(fields):
-        raise ValueError(f"motion_limits must be a mapping with keys from {fields}, got {overrides!r}")
-    return MotionLimits(**{k: float(v) for k, v in overrides.items()})

@@ -293,17 +293,17 @@ def _check_env_kwargs(kwargs: dict, task: type) -> None:
                 _check_type(where, value, (list,) if isinstance(default, tuple) else (type(default),))
         else:
             raise ConfigError(f"unknown config key '{where}'; allowed: {sorted(ENV_OPTIONS) + sorted(task_fields)}")
-    limit_fields = [f.name for f in dataclasses.fields(MotionLimits)]
     limits = kwargs.get("motion_limits") or {}
-    for key in limits:
-        _choice("env.kwargs.motion_limits", key, limit_fields)
-    positive = [(f"env.kwargs.motion_limits.{k}", v) for k, v in limits.items()]
-    if kwargs.get("yaw_torque_nm") is not None:
-        positive.append(("env.kwargs.yaw_torque_nm", kwargs["yaw_torque_nm"]))
-    for where, value in positive:
-        _check_type(where, value, (float, int))
-        if not (math.isfinite(value) and value > 0):
-            raise ConfigError(f"config key '{where}': must be a positive finite number, got {value!r}")
+    for key, value in limits.items():
+        _choice("env.kwargs.motion_limits", key, [f.name for f in dataclasses.fields(MotionLimits)])
+        _check_type(f"env.kwargs.motion_limits.{key}", value, (float, int))
+    try:
+        MotionLimits.from_mapping(limits)  # its own range checks
+    except ValueError as error:
+        raise ConfigError(f"config key 'env.kwargs.motion_limits': {error}") from None
+    torque = kwargs.get("yaw_torque_nm")
+    if torque is not None and not (math.isfinite(torque) and torque > 0):
+        raise ConfigError(f"config key 'env.kwargs.yaw_torque_nm': must be a positive finite number, got {torque!r}")
     if "action_mode" in kwargs:
         _choice("env.kwargs.action_mode", kwargs["action_mode"], ACTION_MODES)
     for axis in kwargs.get("axes", ()):

@@ -348,7 +348,7 @@ def evaluate_from_args(args) -> dict:
         print(format_table(metrics, title))
         if args.json:
             report = {"env_id": env_id, "env_kwargs": env_kwargs, "policy": source, "seed": args.seed,
-                      "deterministic": args.policy == "scripted" or not args.stochastic, **metrics}  # fmt: skip
+                      "deterministic": not args.stochastic, **metrics}  # fmt: skip
             Path(args.json).write_text(json.dumps(report, indent=2))
             print(f"metrics: {args.json}")
         if args.video:

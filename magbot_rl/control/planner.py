@@ -18,7 +18,7 @@ from __future__ import annotations
 import enum
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numba
 import numpy as np
@@ -45,6 +45,16 @@ class MotionLimits:
         for name, value in vars(self).items():
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"MotionLimits.{name} must be a positive finite number, got {value}")
+
+    @classmethod
+    def from_mapping(cls, overrides: dict | None) -> MotionLimits:
+        """The defaults with ``overrides`` (field name -> value) applied; ValueError naming the fields."""
+        if overrides is None:
+            return cls()
+        names = [f.name for f in fields(cls)]
+        if not isinstance(overrides, dict) or set(overrides) - set(names):
+            raise ValueError(f"motion_limits must be a mapping with keys from {names}, got {overrides!r}")
+        return cls(**{k: float(v) for k, v in overrides.items()})
 
     @functools.cached_property
     def array(self) -> np.ndarray:

@@ -150,8 +150,14 @@ class Task:
         """Whether the gripper holds nothing (no pad touches a cube); stored per step as ``info["released"]``."""
         return not sim.scene.cubes or not any(sim.magbots[0].pad_contacts())
 
+    @staticmethod
+    def workspace_flags(sim: Simulation, pose: np.ndarray) -> int:
+        """The limits (default mode) that a gripper ``pose`` breaks with its movers the tracking margin inside the
+        tiles; 0 where it is a safe place to start or aim for."""
+        return int(check_workspace(pose, False, sim.scene.layout, sim.scene.z_m, mover_size_m=SAFE_MOVER_SIZE_M))
+
     def workspace_error(self, sim: Simulation, pose: np.ndarray, what: str) -> None:
-        """ValueError if the gripper cannot start at ``pose`` with its movers the tracking margin inside the tiles."""
-        flags = int(check_workspace(pose, False, sim.scene.layout, sim.scene.z_m, mover_size_m=SAFE_MOVER_SIZE_M))
+        """ValueError naming the broken limits if :meth:`workspace_flags` of ``pose`` is not 0."""
+        flags = self.workspace_flags(sim, pose)
         if flags:
             raise ValueError(f"{what} {np.round(pose, 6).tolist()} breaks {describe_limits(flags)}")

@@ -8,11 +8,11 @@ import numpy as np
 
 from magbot_rl import rewards
 from magbot_rl.model.constants import GEOMETRY
-from magbot_rl.model.kinematics import check_workspace, sample_reachable_poses
+from magbot_rl.model.kinematics import sample_reachable_poses
 from magbot_rl.model.scene import SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import POSE_OPTION_DOC, SAFE_MOVER_SIZE_M, ResetOption, Task
+from magbot_rl.tasks.base import POSE_OPTION_DOC, ResetOption, Task
 
 
 @dataclass(frozen=True)
@@ -56,12 +56,13 @@ class ReachTask(Task):
                 rng, 1, sim.scene.layout, alpha_range_rad=(-0.8, 0.0), gamma_range_rad=(-0.4, 0.4),
                 beta_range_rad=(-0.6, 0.6),
             )[0]  # fmt: skip
-            if int(check_workspace(pose, False, sim.scene.layout, sim.scene.z_m, mover_size_m=SAFE_MOVER_SIZE_M)) == 0:
+            if self.workspace_flags(sim, pose) == 0:
                 return pose
 
     def start(self, sim: Simulation, rng: np.random.Generator, options: dict[str, np.ndarray]) -> None:
+        if "start_pose" in options:
+            self.workspace_error(sim, options["start_pose"], "start_pose")
         start = options["start_pose"] if "start_pose" in options else self._sample(sim, rng)
-        self.workspace_error(sim, start, "start_pose")
         if {"target_pose", "target_position_m"} <= set(options):
             raise ValueError("give target_pose or target_position_m, not both")
         target = options["target_pose"] if "target_pose" in options else self._sample(sim, rng)
@@ -80,9 +81,10 @@ class ReachTask(Task):
             # Draw the position anew with what the agent does not control kept from the start: always reachable.
             kept[2] = rng.uniform(GEOMETRY.z_p_min, GEOMETRY.z_p_max) + GEOMETRY.n * np.cos(kept[3]) + sim.scene.z_m
             kept[:2] = rng.uniform(0.0, 1.0, 2) * sim.scene.layout.size_m
-            if int(check_workspace(kept, False, sim.scene.layout, sim.scene.z_m, mover_size_m=SAFE_MOVER_SIZE_M)) == 0:
+            if self.workspace_flags(sim, kept) == 0:
                 break
-        self.workspace_error(sim, kept, "target (with the parts the task does not match taken from the start)")
+        if pinned:  # drawn targets are safe by construction
+            self.workspace_error(sim, kept, "target (with the parts the task does not match taken from the start)")
         sim.reset(magbot_poses=start[None])
         self.target_pose = kept
         self.goal = self._goal_of(kept)
