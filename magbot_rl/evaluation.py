@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import zipfile
 from dataclasses import dataclass, field
@@ -20,7 +21,8 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
-from magbot_rl.config import ALGORITHMS, ConfigError, algorithm_class, config_from_dict
+from magbot_rl import persistence
+from magbot_rl.config import ALGORITHMS, ConfigError, TrainConfig, config_from_dict
 from magbot_rl.tasks import COLLISION_KINDS, TASKS
 from magbot_rl.training import ENVS_MODULE
 
@@ -133,72 +135,102 @@ def format_table(metrics: dict, title: str) -> str:
 
 # ---------------------------------------------------------------------- loading checkpoints
 def find_checkpoint(path: Path) -> tuple[Path, Path | None]:
-    """The checkpoint file of ``path`` (a run folder: best_model.zip, else final_model.zip, else the newest
-    checkpoint) and the run folder it belongs to (None for a loose file)."""
+    """The model file of ``path`` and the run folder it belongs to (None for a loose file). A run folder gives its
+    ``best/`` unit, else ``final/``, else its newest checkpoint; a unit folder gives its ``model.zip``. A unit is
+    checked against its manifest (sizes, SHA-256) before it is used."""
     from magbot_rl.training import checkpoints
 
     path = Path(path)
     if path.is_dir():
-        for name in ("best_model.zip", "final_model.zip"):
-            if (path / name).is_file():
-                return path / name, path
-        found = checkpoints(path)
-        if found:
-            return found[-1][1], path
-        raise EvalError(f"{str(path)!r} holds no best_model.zip, final_model.zip or checkpoints/model_<N>_steps.zip")
+        if (path / persistence.MANIFEST).is_file() or (path / persistence.MODEL_FILE).is_file():
+            unit, run_dir = path, _run_folder_of(path)
+        else:
+            units = [path / "best", path / "final", *(unit for _, unit in reversed(checkpoints(path)))]
+            unit = next((u for u in units if u.is_dir()), None)
+            if unit is None:
+                raise EvalError(f"{str(path)!r} holds no best/, final/ or checkpoints/<N>_steps/ (is it a run folder?)")
+            run_dir = path
+        try:
+            persistence.read_manifest(unit)
+        except persistence.BrokenCheckpointError as error:
+            raise EvalError(f"{error}: that checkpoint is incomplete or damaged; name another one") from None
+        return unit / persistence.MODEL_FILE, run_dir
     if not path.is_file():
         raise EvalError(f"checkpoint {str(path)!r} does not exist")
-    for folder in (path.parent, path.parent.parent):
-        if (folder / "config.yaml").is_file():
-            return path, folder
-    return path, None
+    return path, _run_folder_of(path.parent)
 
 
-def _normalisation_file(checkpoint: Path) -> Path:
-    """Where the normalisation statistics saved with a checkpoint lie (see :mod:`magbot_rl.training`)."""
-    from magbot_rl.training import CHECKPOINT_PATTERN
-
-    match = CHECKPOINT_PATTERN.search(checkpoint.name)
-    if match:
-        return checkpoint.with_name(f"vecnormalize_{match.group(1)}_steps.pkl")
-    return checkpoint.with_name("best_vecnormalize.pkl" if checkpoint.name == "best_model.zip" else "vecnormalize.pkl")
+def _run_folder_of(folder: Path) -> Path | None:
+    """The run folder (with config.yaml) that ``folder`` is, or lies in (a unit, or a checkpoint unit)."""
+    for candidate in (folder, folder.parent, folder.parent.parent):
+        if (candidate / "config.yaml").is_file():
+            return candidate
+    return None
 
 
-def load_policy(checkpoint: Path, env: gym.Env, deterministic: bool, algorithm: str | None = None,
-                normalised: bool = False):  # fmt: skip
-    """``act(observation) -> action`` of a checkpoint file (see :func:`find_checkpoint`), with its normalisation
-    (``normalised``: the run used it); raises :class:`EvalError` if the file is unreadable or was trained on other
-    spaces than ``env``'s."""
+def _normalisation_file(model_file: Path, trust_pickle: bool) -> Path:
+    """The normalisation statistics saved beside a model: ``vecnormalize.npz``; an older run's pickle
+    (``best_vecnormalize.pkl`` or ``vecnormalize.pkl``) only with ``trust_pickle``."""
+    plain = model_file.with_name(persistence.NORMALISATION_FILE)
+    if plain.is_file():
+        return plain
+    pickled = model_file.with_name("best_vecnormalize.pkl" if model_file.name == "best_model.zip" else "vecnormalize.pkl")
+    if pickled.is_file():
+        if not trust_pickle:
+            raise EvalError(f"the normalisation statistics {str(pickled)!r} are a pickle (an older run's format), "
+                            f"which can run code when read: pass --trust-pickle only for a file you trust")  # fmt: skip
+        return pickled
+    raise EvalError(f"the run normalised its observations, but {str(plain)!r} (their statistics) is missing")
+
+
+def load_policy(model_file: Path, env: gym.Env, deterministic: bool, config: TrainConfig | None = None,
+                trust_pickle: bool = False):  # fmt: skip
+    """``act(observation) -> action`` of a model file (see :func:`find_checkpoint`), loaded without unpickling: its
+    pickled entries are rebuilt from ``config`` (the run's; None for a loose file: every algorithm is tried) and the
+    env's spaces. Raises :class:`EvalError` if the file is unreadable, needs unpickling (unless ``trust_pickle``)
+    or was trained on other spaces than ``env``'s."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    if not zipfile.is_zipfile(checkpoint):
-        raise EvalError(f"checkpoint {str(checkpoint)!r} is not a Stable-Baselines3 model (not a zip file)")
-    names = [algorithm] if algorithm else list(ALGORITHMS)
+    from magbot_rl.training import policy_kwargs
+
+    if not zipfile.is_zipfile(model_file):
+        raise EvalError(f"checkpoint {str(model_file)!r} is not a Stable-Baselines3 model (not a zip file)")
+    try:
+        mismatches = persistence.space_mismatches(model_file, env.observation_space, env.action_space)
+    except (KeyError, ValueError, zipfile.BadZipFile) as error:
+        raise EvalError(f"checkpoint {str(model_file)!r} is not a Stable-Baselines3 model ({error})") from None
+    if mismatches:
+        raise EvalError(f"checkpoint {str(model_file)!r} was trained with {'; '.join(mismatches)}: evaluate it on the "
+                        f"env (and kwargs) it was trained on")  # fmt: skip
+    names = [config.algorithm.name] if config else list(ALGORITHMS)
+    # Acting needs no replay buffer: load without it (a HER buffer would also need the env).
+    no_buffer = {"replay_buffer_kwargs": {}, "buffer_size": 1}
     model, errors = None, []
     for name in names:
+        rebuilt = persistence.rebuilt_entries(
+            name, env.observation_space, env.action_space, config.algorithm.policy if config else None,
+            policy_kwargs(config) if config else None, config.algorithm.kwargs if config else {},
+        )  # fmt: skip
         try:
-            # Acting needs no replay buffer: load without it (a HER buffer would also need the env).
-            no_buffer = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "buffer_size": 1}
-            model = algorithm_class(name).load(checkpoint, device="cpu", custom_objects=no_buffer)
+            model = persistence.load_model(model_file, name, rebuilt, trust_pickle=trust_pickle, extra=no_buffer)
             break
+        except persistence.UnsafeFileError as error:
+            raise EvalError(str(error)) from None
         except Exception as error:  # noqa: BLE001  (SB3 raises many kinds for a file of another class)
             errors.append(f"{name}: {type(error).__name__}: {error}")
     if model is None:
-        raise EvalError(f"checkpoint {str(checkpoint)!r} could not be loaded ({'; '.join(errors)[:500]})")
-    for what, trained, here in (("observation", model.observation_space, env.observation_space),
-                                ("action", model.action_space, env.action_space)):  # fmt: skip
-        if trained != here:
-            raise EvalError(
-                f"checkpoint {str(checkpoint)!r} was trained with {what} space {trained}, but the environment has "
-                f"{here}: evaluate it on the env (and kwargs) it was trained on"
-            )
-    statistics = _normalisation_file(checkpoint)
+        raise EvalError(f"checkpoint {str(model_file)!r} could not be loaded ({'; '.join(errors)[:500]})")
     normalise = None
-    if normalised and not statistics.is_file():
-        raise EvalError(f"the run normalised its observations, but {str(statistics)!r} (their statistics) is missing")
-    if normalised:
-        normalise = VecNormalize.load(str(statistics), DummyVecEnv([lambda: env]))
-        normalise.training = False
+    if config is not None and config.env.normalize_observation:
+        statistics = _normalisation_file(model_file, trust_pickle)
+        try:
+            if statistics.suffix == ".pkl":  # trusted by the user
+                normalise = VecNormalize.load(str(statistics), DummyVecEnv([lambda: env]))
+                normalise.training = False
+            else:
+                normalise = persistence.load_normalisation(statistics, DummyVecEnv([lambda: env]))
+        except persistence.BrokenCheckpointError as error:
+            raise EvalError(str(error)) from None
 
     def act(observation):
         if normalise is not None:
@@ -292,6 +324,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--video-episodes", type=int, default=2, help="episodes recorded with --video")
     parser.add_argument("--json", help="write the metrics to this file")
     parser.add_argument("--plot", help="draw the run's learning curves to this .png")
+    parser.add_argument(
+        "--trust-pickle",
+        action="store_true",
+        help="also read pickled parts of a checkpoint (older runs' vecnormalize.pkl, unknown entries of an SB3 zip); "
+        "unpickling can run any code: only for files you trust",
+    )
     args = parser.parse_args(argv)
     try:
         metrics = evaluate_from_args(args)
@@ -299,6 +337,28 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     return 0 if metrics is not None else 1
+
+
+def _check_outputs(args) -> dict[str, Path]:
+    """The output files asked for, each checked (its folder made) before any episode runs."""
+    outputs = {}
+    for option, suffixes in (("json", ()), ("video", (".mp4", ".gif", ".webm")), ("plot", (".png", ".pdf", ".svg"))):
+        value = getattr(args, option)
+        if not value:
+            continue
+        path = Path(value)
+        if suffixes and path.suffix.lower() not in suffixes:
+            raise EvalError(f"--{option} {value!r}: expected a file ending in {' or '.join(suffixes)}")
+        if path.is_dir():
+            raise EvalError(f"--{option} {value!r} is a folder; give a file name")
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise EvalError(f"--{option} {value!r}: cannot create its folder ({error.strerror or error})") from None
+        if not os.access(path.parent, os.W_OK):
+            raise EvalError(f"--{option} {value!r}: its folder is not writable")
+        outputs[option] = path
+    return outputs
 
 
 def evaluate_from_args(args) -> dict:
@@ -309,7 +369,8 @@ def evaluate_from_args(args) -> dict:
     env_kwargs = yaml.safe_load(args.env_kwargs) if args.env_kwargs else {}
     if not isinstance(env_kwargs, dict):
         raise EvalError(f"--env-kwargs must be a YAML mapping such as '{{flip: true}}', got {args.env_kwargs!r}")
-    algorithm, normalised, checkpoint, run_dir = None, False, None, None
+    outputs = _check_outputs(args)
+    config, checkpoint, run_dir = None, None, None
     if args.policy == "scripted":
         if args.env is None:
             raise EvalError("--policy scripted needs --env, one of " + str([t.name for t in TASKS]))
@@ -320,8 +381,7 @@ def evaluate_from_args(args) -> dict:
         checkpoint, run_dir = find_checkpoint(Path(args.checkpoint))
         if run_dir is not None:
             config = config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
-            env_id, algorithm = args.env or config.env.id, config.algorithm.name
-            normalised = config.env.normalize_observation
+            env_id = args.env or config.env.id
             env_kwargs = {**config.env.kwargs, **env_kwargs}
         elif args.env is None:
             raise EvalError(f"{args.checkpoint!r} is not inside a run folder (no config.yaml): pass --env ID")
@@ -338,7 +398,7 @@ def evaluate_from_args(args) -> dict:
         if args.policy == "scripted":
             act, source = expert_for(env), "scripted expert"
         else:
-            act = load_policy(checkpoint, env, not args.stochastic, algorithm, normalised)
+            act = load_policy(checkpoint, env, not args.stochastic, config, args.trust_pickle)
             source = str(args.checkpoint)
         frames: list | None = [] if args.video else None
         records = run_episodes(env, act, args.episodes, args.seed, frames, args.video_episodes, progress=True)
@@ -346,10 +406,10 @@ def evaluate_from_args(args) -> dict:
         mode = "" if args.policy == "scripted" else ", stochastic" if args.stochastic else ", deterministic"
         title = f"{env_id} {env_kwargs or ''} | {source} | {args.episodes} episodes from seed {args.seed}{mode}"
         print(format_table(metrics, title))
-        if args.json:
+        if outputs.get("json"):
             report = {"env_id": env_id, "env_kwargs": env_kwargs, "policy": source, "seed": args.seed,
                       "deterministic": not args.stochastic, **metrics}  # fmt: skip
-            Path(args.json).write_text(json.dumps(report, indent=2))
+            persistence.write_atomic(outputs["json"], json.dumps(report, indent=2).encode())
             print(f"metrics: {args.json}")
         if args.video:
             write_video(frames, Path(args.video), env.metadata["render_fps"])

@@ -2,24 +2,33 @@
 
 A run lives in ``<root>/<config name>/<date-time>-seed<N>/``::
 
-    config.yaml  command.txt            the resolved config and every command line that ran in the folder
-    tb/                                 TensorBoard events (SB3's scalars and the task's own, under task/)
-    checkpoints/model_<N>_steps.zip     with vecnormalize_<N>_steps.pkl; the newest also replay_buffer_<N>_steps.pkl
-    best_model.zip  best_vecnormalize.pkl  the best evaluation so far (mean return)
-    final_model.zip  vecnormalize.pkl   at the end of training
-    monitor/  eval/evaluations.npz      per-episode training logs and the periodic evaluations
+    config.yaml  command.txt          the resolved config and every command line that ran in the folder
+    tb/                               TensorBoard events (SB3's scalars and the task's own, under task/)
+    checkpoints/<N>_steps/            model.zip, vecnormalize.npz, positions.json (monitor files' sizes) and, in the
+                                      newest, replay_buffer.pkl; each folder whole or absent (see persistence)
+    best/  final/                     the best evaluation so far (mean return) and the end of training, as units
+    monitor/  eval/evaluations.npz    per-episode training logs and the periodic evaluations
+    .lock                             held while a training writes here (its pid inside)
 
-Ctrl-C saves a checkpoint and returns; :func:`train` with ``resume`` continues from the newest checkpoint of a
-run (step count, optimiser, replay buffer and normalisation statistics).
+Ctrl-C stops at the next consistent step and saves a checkpoint; a second Ctrl-C stops at once, keeping the last
+complete one. :func:`train` with ``resume`` continues from the newest whole checkpoint of a run (step count,
+optimiser, replay buffer and normalisation statistics): nothing trained on before it is lost.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import functools
+import itertools
+import json
+import os
 import re
 import shlex
+import shutil
+import signal
 import sys
+import threading
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -30,6 +39,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalC
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
+from magbot_rl import persistence
 from magbot_rl.config import (
     DEFAULT_CONFIG,
     OFF_POLICY,
@@ -41,13 +51,19 @@ from magbot_rl.config import (
     load_config,
 )
 
-CHECKPOINT_PATTERN = re.compile(r"model_(\d+)_steps\.zip$")
+CHECKPOINT_PATTERN = re.compile(r"(\d+)_steps")  # a checkpoint folder's name
 ENVS_MODULE = "envs"  # the package that registers the MagBot ids; gymnasium imports it by name on make
 
 
 def make_env(env_id: str, kwargs: dict):
-    """One environment (a module-level function, so subprocess vector envs can pickle it)."""
+    """One environment (a module-level function, so subprocess vector envs can pickle it). In a subprocess
+    worker, Ctrl-C is left to the main process, which stops the training at a consistent step."""
+    import multiprocessing
+
     import gymnasium as gym
+
+    if multiprocessing.parent_process() is not None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     return gym.make(f"{ENVS_MODULE}:{env_id}", **kwargs)
 
@@ -68,7 +84,8 @@ def build_vec_env(config: TrainConfig, seed: int, monitor_dir: Path | None, n_en
     )
 
 
-def _policy_kwargs(config: TrainConfig) -> dict:
+def policy_kwargs(config: TrainConfig) -> dict:
+    """The config's policy_kwargs with ``activation_fn`` named in YAML turned into its torch class."""
     import torch
 
     kwargs = dict(config.algorithm.policy_kwargs)
@@ -79,6 +96,30 @@ def _policy_kwargs(config: TrainConfig) -> dict:
     return kwargs
 
 
+def her_buffer_class(config: TrainConfig):
+    """SB3's HerReplayBuffer where the config asks for HER, else None (SB3 then picks its own buffer)."""
+    if config.algorithm.her is None:
+        return None
+    from stable_baselines3 import HerReplayBuffer
+
+    return HerReplayBuffer
+
+
+def her_buffer_kwargs(config: TrainConfig) -> dict:
+    # Infos carry the goal-independent reward terms (collisions, projection) that compute_reward adds back.
+    return {"copy_info_dict": True, **config.algorithm.her}
+
+
+def action_noise(config: TrainConfig, venv):
+    """Gaussian exploration noise of ``action_noise_std`` (share of the action range), or None."""
+    if not config.algorithm.action_noise_std:
+        return None
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    n = venv.action_space.shape[0]
+    return NormalActionNoise(np.zeros(n), config.algorithm.action_noise_std * np.ones(n))
+
+
 def build_model(config: TrainConfig, venv, run_dir: Path):
     """A new SB3 model for the config on ``venv``."""
     from gymnasium import spaces
@@ -86,57 +127,125 @@ def build_model(config: TrainConfig, venv, run_dir: Path):
     a = config.algorithm
     kwargs = dict(a.kwargs)
     if a.her is not None:
-        from stable_baselines3 import HerReplayBuffer
-
-        kwargs["replay_buffer_class"] = HerReplayBuffer
-        # Infos carry the goal-independent reward terms (collisions, projection) that compute_reward adds back.
-        kwargs["replay_buffer_kwargs"] = {"copy_info_dict": True, **a.her}
+        kwargs["replay_buffer_class"] = her_buffer_class(config)
+        kwargs["replay_buffer_kwargs"] = her_buffer_kwargs(config)
     if a.action_noise_std:
-        from stable_baselines3.common.noise import NormalActionNoise
-
-        n = venv.action_space.shape[0]
-        kwargs["action_noise"] = NormalActionNoise(np.zeros(n), a.action_noise_std * np.ones(n))
+        kwargs["action_noise"] = action_noise(config, venv)
     policy = a.policy or ("MultiInputPolicy" if isinstance(venv.observation_space, spaces.Dict) else "MlpPolicy")
     return algorithm_class(a.name)(
-        policy, venv, policy_kwargs=_policy_kwargs(config), seed=config.seed, device=config.device,
+        policy, venv, policy_kwargs=policy_kwargs(config), seed=config.seed, device=config.device,
         tensorboard_log=str(run_dir / "tb"), verbose=0, **kwargs,
     )  # fmt: skip
 
 
+class RunError(RuntimeError):
+    """A run folder that cannot be created, locked, written or resumed; the message says what to do."""
+
+
+class TrainingInterrupted(Exception):
+    """Raised by :class:`CheckpointEveryCallback` at the first consistent point after a Ctrl-C."""
+
+
 def new_run_dir(root: Path, config: TrainConfig) -> Path:
+    """A new, empty ``root/<name>/<date-time>-seed<N>`` (race-free: two runs started at once get two folders)."""
+    root = Path(root)
+    if root.exists() and not root.is_dir():
+        raise RunError(f"--run-dir {str(root)!r} is a file, not a folder")
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    run_dir = Path(root) / config.name / f"{stamp}-seed{config.seed}"
-    suffix = 1
-    while run_dir.exists():  # two runs started in the same second
-        run_dir, suffix = run_dir.with_name(f"{stamp}-{suffix}-seed{config.seed}"), suffix + 1
-    run_dir.mkdir(parents=True)
-    return run_dir
+    try:
+        (root / config.name).mkdir(parents=True, exist_ok=True)
+        for suffix in itertools.count():
+            name = f"{stamp}-seed{config.seed}" if suffix == 0 else f"{stamp}-{suffix}-seed{config.seed}"
+            try:
+                (root / config.name / name).mkdir()
+                return root / config.name / name
+            except FileExistsError:  # another run took this name first
+                continue
+    except OSError as error:
+        raise RunError(f"cannot create a run folder under {str(root)!r}: {error.strerror or error}") from None
+    raise AssertionError("unreachable")
+
+
+@contextlib.contextmanager
+def run_lock(run_dir: Path):
+    """Hold ``run_dir/.lock`` (an exclusive ``flock``, released by the OS if the process dies) while training
+    writes to the folder; a second holder gets a :class:`RunError` naming the first one's pid."""
+    import fcntl
+
+    path = Path(run_dir) / ".lock"
+    try:
+        handle = open(path, "a+")
+    except OSError as error:
+        raise RunError(f"cannot write in the run folder {str(run_dir)!r}: {error.strerror or error}") from None
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "unknown"
+            raise RunError(
+                f"the run folder {str(run_dir)!r} is being trained by another process (pid {holder}); wait for it "
+                f"to end or stop it first"
+            ) from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"{os.getpid()}\n")
+        handle.flush()
+        yield
+    finally:
+        handle.close()  # releases the lock
 
 
 def checkpoints(run_dir: Path) -> list[tuple[int, Path]]:
-    """``(steps, path)`` of a run's checkpoints, oldest first."""
+    """``(steps, folder)`` of a run's sealed checkpoints (``checkpoints/<N>_steps/``), oldest first; folders
+    still being written (``.tmp-*``) are not among them."""
+    folder = Path(run_dir) / "checkpoints"
     found = []
-    for path in (Path(run_dir) / "checkpoints").glob("model_*_steps.zip"):
-        match = CHECKPOINT_PATTERN.search(path.name)
-        if match:
-            found.append((int(match.group(1)), path))
+    if folder.is_dir():
+        for path in folder.iterdir():
+            match = CHECKPOINT_PATTERN.fullmatch(path.name)
+            if match and path.is_dir():
+                found.append((int(match.group(1)), path))
     return sorted(found)
 
 
-def save_checkpoint(model, run_dir: Path) -> Path:
-    """Model, replay buffer (off-policy) and normalisation statistics at the current step."""
+def monitor_positions(run_dir: Path) -> dict[str, int]:
+    """Sizes in bytes of the run's monitor files (training and evaluation), by path inside the run folder."""
+    run_dir = Path(run_dir)
+    return {str(p.relative_to(run_dir)): p.stat().st_size for p in sorted(run_dir.glob("*/*.monitor.csv"))}
+
+
+def write_model_unit(model, parent: Path, name: str, meta: dict, positions: dict | None = None) -> Path:
+    """Write ``parent/name/`` as one unit (see :mod:`magbot_rl.persistence`): the model, its normalisation
+    statistics, for checkpoints (``positions`` given) also the replay buffer and the monitor positions. A failed
+    write (full disk, Ctrl-C) leaves no trace and the previous unit of that name whole; OSError -> RunError."""
+    temporary = persistence.begin_unit(parent, name)
+    try:
+        model.save(temporary / persistence.MODEL_FILE)
+        if model.get_vec_normalize_env() is not None:
+            persistence.save_normalisation(model.get_vec_normalize_env(), temporary / persistence.NORMALISATION_FILE)
+        if positions is not None:
+            if getattr(model, "replay_buffer", None) is not None:
+                model.save_replay_buffer(temporary / persistence.REPLAY_BUFFER_FILE)
+            (temporary / persistence.POSITIONS_FILE).write_text(json.dumps(positions))
+        return persistence.commit_unit(temporary, name, {"steps": int(model.num_timesteps), **meta})
+    except OSError as error:
+        raise RunError(f"could not write {Path(parent) / name} ({error.strerror or error}); the run keeps its last "
+                       f"complete checkpoint") from None  # fmt: skip
+    finally:
+        shutil.rmtree(temporary, ignore_errors=True)
+
+
+def save_checkpoint(model, run_dir: Path, positions: dict[str, int]) -> Path:
+    """``checkpoints/<N>_steps/`` at the model's step; older checkpoints lose their replay buffers (large) only
+    once this one is whole."""
     folder = Path(run_dir) / "checkpoints"
     folder.mkdir(exist_ok=True)
-    steps = model.num_timesteps
-    path = folder / f"model_{steps}_steps.zip"
-    model.save(path)
-    if getattr(model, "replay_buffer", None) is not None:  # only the newest is kept: buffers are large
-        for older in folder.glob("replay_buffer_*_steps.pkl"):
-            older.unlink()
-        model.save_replay_buffer(folder / f"replay_buffer_{steps}_steps.pkl")
-    if model.get_vec_normalize_env() is not None:
-        model.get_vec_normalize_env().save(str(folder / f"vecnormalize_{steps}_steps.pkl"))
-    return path
+    unit = write_model_unit(model, folder, f"{model.num_timesteps}_steps", {"kind": "checkpoint"}, positions)
+    for _, older in checkpoints(run_dir):
+        if older != unit and (older / persistence.REPLAY_BUFFER_FILE).exists():
+            persistence.drop_file(older, persistence.REPLAY_BUFFER_FILE)
+    return unit
 
 
 class TaskMetricsCallback(BaseCallback):
@@ -167,135 +276,273 @@ class TaskMetricsCallback(BaseCallback):
         return True
 
 
-class CheckpointEveryCallback(BaseCallback):
-    """:func:`save_checkpoint` every ``every_steps`` env steps (all envs together; 0: never)."""
+class StopRequest:
+    """SIGINT while training: the first Ctrl-C asks for a stop at the next consistent point (the run is then
+    checkpointed), a second one stops at once (the run keeps its last complete checkpoint)."""
 
-    def __init__(self, run_dir: Path, every_steps: int) -> None:
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous = None
+
+    def __enter__(self) -> StopRequest:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        self.requested = True
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        print("\nCtrl-C: stopping at the next consistent step and saving a checkpoint (Ctrl-C again: stop at once, "
+              "keeping the last complete checkpoint)", file=sys.stderr, flush=True)  # fmt: skip
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+
+
+class CheckpointEveryCallback(BaseCallback):
+    """Checkpoints every ``every_steps`` env steps (all envs together; 0: never), taken where the model, its
+    replay buffer and the monitor files agree: at the start of a rollout, after the previous one is stored and
+    trained on. Remembers that point so that an interrupted run can be saved as it was there."""
+
+    def __init__(self, run_dir: Path, every_steps: int, stop: StopRequest, on_policy: bool) -> None:
         super().__init__()
-        self.run_dir, self.every_steps = run_dir, every_steps
+        self.run_dir, self.every_steps, self.stop, self.on_policy = run_dir, every_steps, stop, on_policy
 
     def _next(self) -> int:
         return (self.num_timesteps // self.every_steps + 1) * self.every_steps if self.every_steps else 0
 
     def _on_training_start(self) -> None:
         self.next_steps = self._next()
+        self.consistent_steps, self.positions = self.num_timesteps, monitor_positions(self.run_dir)
 
-    def _on_step(self) -> bool:
+    def _on_rollout_start(self) -> None:
+        self.consistent_steps, self.positions = self.num_timesteps, monitor_positions(self.run_dir)
+        if self.stop.requested:
+            raise TrainingInterrupted
         if self.every_steps and self.num_timesteps >= self.next_steps:
-            save_checkpoint(self.model, self.run_dir)
+            save_checkpoint(self.model, self.run_dir, self.positions)
             self.next_steps = self._next()
-        return True
-
-
-class SaveNormalisationCallback(BaseCallback):
-    """Keep the normalisation statistics of the best model next to it (called on each new best)."""
-
-    def __init__(self, path: Path) -> None:
-        super().__init__()
-        self.path = path
 
     def _on_step(self) -> bool:
-        if self.model.get_vec_normalize_env() is not None:
-            self.model.get_vec_normalize_env().save(str(self.path))
+        # On-policy rollouts are long and discarded after training: stop at once, as of the rollout's start.
+        if self.stop.requested and self.on_policy:
+            raise TrainingInterrupted
         return True
 
 
-def _callbacks(config: TrainConfig, run_dir: Path, eval_env, previous_evaluations: Path | None) -> CallbackList:
-    callbacks = [CheckpointEveryCallback(run_dir, config.checkpoint_every_steps), TaskMetricsCallback()]
+class SaveBestCallback(BaseCallback):
+    """Write the best model so far (with its normalisation) as the run's ``best/`` unit (called on each new best)."""
+
+    def __init__(self, run_dir: Path) -> None:
+        super().__init__()
+        self.run_dir = run_dir
+
+    def _on_step(self) -> bool:
+        write_model_unit(self.model, self.run_dir, "best", {"kind": "best", "mean_reward": self.parent.best_mean_reward})
+        return True
+
+
+def _callbacks(config: TrainConfig, run_dir: Path, eval_env, stop: StopRequest, steps: int) -> CallbackList:
+    on_policy = config.algorithm.name not in OFF_POLICY
+    callbacks = [CheckpointEveryCallback(run_dir, config.checkpoint_every_steps, stop, on_policy), TaskMetricsCallback()]
     if eval_env is not None:
         evaluation = EvalCallback(
             eval_env, n_eval_episodes=config.eval.episodes,
             eval_freq=max(1, config.eval.every_steps // config.env.n_envs),  # in calls: one call = n_envs steps
-            log_path=str(run_dir / "eval"), best_model_save_path=str(run_dir), deterministic=config.eval.deterministic,
-            callback_on_new_best=SaveNormalisationCallback(run_dir / "best_vecnormalize.pkl"), verbose=1,
+            log_path=str(run_dir / "eval"), deterministic=config.eval.deterministic,
+            callback_on_new_best=SaveBestCallback(run_dir), verbose=1,
         )  # fmt: skip
-        if previous_evaluations is not None and previous_evaluations.is_file():  # resume: keep the history
-            old = np.load(previous_evaluations)
-            evaluation.evaluations_timesteps = list(old["timesteps"])
-            evaluation.evaluations_results = [list(r) for r in old["results"]]
-            evaluation.evaluations_length = [list(r) for r in old["ep_lengths"]]
-            if "successes" in old:
-                evaluation.evaluations_successes = [list(r) for r in old["successes"]]
-            evaluation.best_mean_reward = float(np.max(np.mean(old["results"], axis=1)))
+        previous = run_dir / "eval" / "evaluations.npz"
+        if steps and previous.is_file():  # resume: keep the history up to the checkpoint
+            with np.load(previous, allow_pickle=False) as old:
+                keep = np.asarray(old["timesteps"]) <= steps
+                evaluation.evaluations_timesteps = list(np.asarray(old["timesteps"])[keep])
+                evaluation.evaluations_results = [list(r) for r in np.asarray(old["results"])[keep]]
+                evaluation.evaluations_length = [list(r) for r in np.asarray(old["ep_lengths"])[keep]]
+                if "successes" in old.files:
+                    evaluation.evaluations_successes = [list(r) for r in np.asarray(old["successes"])[keep]]
+            if evaluation.evaluations_results:
+                evaluation.best_mean_reward = float(np.max(np.mean(evaluation.evaluations_results, axis=1)))
         callbacks.append(evaluation)
     return CallbackList(callbacks)
 
 
-def resolve_resume(path: Path) -> tuple[Path, Path]:
-    """The run folder and checkpoint of ``--resume PATH`` (a run folder: its newest checkpoint)."""
+RESUMABLE_PARTS = {"replay_buffer": persistence.REPLAY_BUFFER_FILE, "normalisation": persistence.NORMALISATION_FILE}
+
+
+def resolve_resume(path: Path) -> tuple[Path, Path | None]:
+    """The run folder of ``--resume PATH`` and the checkpoint it names (None: a run folder, take its newest whole
+    checkpoint; see :func:`choose_checkpoint`)."""
     path = Path(path)
-    if path.is_dir():
-        found = checkpoints(path)
-        if not found:
-            raise ConfigError(f"--resume {str(path)!r}: the run folder has no checkpoints/model_<N>_steps.zip")
-        return path, found[-1][1]
-    if path.is_file() and CHECKPOINT_PATTERN.search(path.name) and path.parent.name == "checkpoints":
+    if path.is_dir() and (path / "config.yaml").is_file():
+        return path, None
+    if path.is_dir() and CHECKPOINT_PATTERN.fullmatch(path.name) and path.parent.name == "checkpoints":
         return path.parent.parent, path
-    raise ConfigError(f"--resume {str(path)!r}: expected a run folder or one of its checkpoints/model_<N>_steps.zip")
+    if path.is_file() and path.name == persistence.MODEL_FILE and CHECKPOINT_PATTERN.fullmatch(path.parent.name):
+        return path.parent.parent.parent, path.parent
+    if path.name.endswith(".zip") and re.search(r"model_\d+_steps\.zip$", path.name):
+        raise RunError(f"--resume {str(path)!r}: a checkpoint of the older layout (flat model_<N>_steps.zip files), "
+                       f"which this version cannot resume; start a new run")  # fmt: skip
+    raise RunError(f"--resume {str(path)!r}: expected a run folder (with config.yaml) or one of its "
+                   f"checkpoints/<N>_steps folders")  # fmt: skip
+
+
+def choose_checkpoint(run_dir: Path, named: Path | None, needed: list[str], go_without: tuple[str, ...] = ()):
+    """The checkpoint to resume from: ``named``, or the newest whole one (damaged ones are skipped, each with a
+    line on stderr). Refuses (RunError) one that lacks a part in ``needed`` (names of :data:`RESUMABLE_PARTS`)
+    unless that part is in ``go_without``. Returns ``(steps, folder, manifest)``."""
+    candidates = [(int(CHECKPOINT_PATTERN.fullmatch(named.name).group(1)), named)] if named else checkpoints(run_dir)
+    for steps, unit in reversed(candidates):
+        try:
+            manifest = persistence.read_manifest(unit)
+        except persistence.BrokenCheckpointError as error:
+            print(f"skipping checkpoint {unit}: {error}", file=sys.stderr)
+            continue
+        missing = [part for part in needed if RESUMABLE_PARTS[part] not in manifest["files"] and part not in go_without]
+        if missing:
+            flags = " ".join(f"--resume-without {part}" for part in missing)
+            raise RunError(
+                f"checkpoint {unit} has no {' and no '.join(missing)} (a newer checkpoint is damaged or was never "
+                f"written); resuming without it changes the training: pass {flags} to go on anyway"
+            )
+        return steps, unit, manifest
+    raise RunError(f"{str(run_dir)!r} has no whole checkpoint to resume from (checkpoints/<N>_steps with its "
+                   f"{persistence.MANIFEST})")  # fmt: skip
+
+
+def _rewind_monitors(run_dir: Path, positions: dict[str, int]) -> None:
+    """Cut the monitor files back to where they were at the checkpoint (episodes after it are trained again)."""
+    for name, size in positions.items():
+        path = Path(run_dir) / name
+        if path.is_file() and path.stat().st_size > size:
+            with open(path, "r+b") as file:
+                file.truncate(size)
+
+
+def _set_aside_newer(run_dir: Path, steps: int) -> None:
+    """Move checkpoints newer than the one resumed from (damaged, or a named older one was chosen) into
+    ``checkpoints/superseded/``, so that the next resume does not take them."""
+    for newer_steps, unit in checkpoints(run_dir):
+        if newer_steps > steps:
+            target = unit.parent / "superseded" / f"{unit.name}-{datetime.datetime.now():%Y%m%d-%H%M%S}"
+            target.parent.mkdir(exist_ok=True)
+            os.replace(unit, target)
+            print(f"moved {unit} aside to {target} (newer than the checkpoint resumed from)", file=sys.stderr)
+
+
+def load_for_training(config: TrainConfig, unit: Path, venv, run_dir: Path):
+    """An SB3 model from a checkpoint unit, rebuilt without unpickling its zip; the replay buffer (a pickle this
+    run wrote itself) is read where the unit has one."""
+    rebuilt = persistence.rebuilt_entries(
+        config.algorithm.name, venv.observation_space, venv.action_space, config.algorithm.policy,
+        policy_kwargs(config), config.algorithm.kwargs, her_buffer_class(config),
+    )  # fmt: skip
+    model = persistence.load_model(unit / persistence.MODEL_FILE, config.algorithm.name, rebuilt, env=venv,
+                                   device=config.device, extra={"tensorboard_log": str(run_dir / "tb")})  # fmt: skip
+    if config.algorithm.her is not None:
+        model.replay_buffer_kwargs = her_buffer_kwargs(config)
+    if config.algorithm.action_noise_std:
+        model.action_noise = action_noise(config, venv)
+    buffer = unit / persistence.REPLAY_BUFFER_FILE
+    if config.algorithm.name in OFF_POLICY and buffer.is_file():
+        model.load_replay_buffer(buffer)
+    return model
+
+
+def replay_transitions(model) -> int | None:
+    """Transitions in an off-policy model's replay buffer (all envs), None for on-policy."""
+    buffer = getattr(model, "replay_buffer", None)
+    return None if buffer is None else int(buffer.size() * buffer.n_envs)
 
 
 def train(config: TrainConfig, root: str | Path = "runs", resume: str | Path | None = None,
-          command: str | None = None, progress_bar: bool = True) -> tuple[Path, bool]:  # fmt: skip
+          command: str | None = None, progress_bar: bool = True,
+          resume_without: tuple[str, ...] = ()) -> tuple[Path, bool]:  # fmt: skip
     """Train (or resume) a run; returns its folder and whether it finished. Ctrl-C saves a checkpoint and returns
-    normally (not finished)."""
+    normally (not finished). Raises RunError for a run folder that cannot be made, locked, written or resumed."""
+    if resume is not None:
+        run_dir, named = resolve_resume(Path(resume))
+    else:
+        run_dir, named = new_run_dir(Path(root), config), None
+    with run_lock(run_dir):
+        return _train_locked(config, run_dir, resume is not None, named, command, progress_bar, resume_without)
+
+
+def _train_locked(config, run_dir, resuming, named, command, progress_bar, resume_without):
     import torch
 
     torch.set_num_threads(config.torch_threads)
-    if resume is not None:
-        run_dir, checkpoint = resolve_resume(Path(resume))
-        steps = int(CHECKPOINT_PATTERN.search(checkpoint.name).group(1))
-    else:
-        run_dir, checkpoint, steps = new_run_dir(Path(root), config), None, 0
-    (run_dir / "config.yaml").write_text(yaml.safe_dump(config.to_dict(), sort_keys=False))
-    with open(run_dir / "command.txt", "a") as log:
-        log.write((command or " ".join(shlex.quote(a) for a in sys.argv)) + "\n")
+    steps, unit = 0, None
+    if resuming:
+        for leftover in persistence.remove_temporaries(run_dir / "checkpoints") + persistence.remove_temporaries(run_dir):
+            print(f"removed {leftover} (left by an interrupted save)", file=sys.stderr)
+        needed = [p for p, on in (("replay_buffer", config.algorithm.name in OFF_POLICY),
+                                  ("normalisation", config.env.normalize_observation or config.env.normalize_reward))
+                  if on]  # fmt: skip
+        steps, unit, manifest = choose_checkpoint(run_dir, named, needed, resume_without)
+        positions = unit / persistence.POSITIONS_FILE
+        _rewind_monitors(run_dir, json.loads(positions.read_text()) if positions.is_file() else {})
+        _set_aside_newer(run_dir, steps)
+    try:
+        persistence.write_atomic(run_dir / "config.yaml", yaml.safe_dump(config.to_dict(), sort_keys=False).encode())
+        with open(run_dir / "command.txt", "a") as log:
+            log.write((command or " ".join(shlex.quote(a) for a in sys.argv)) + "\n")
+    except OSError as error:
+        raise RunError(f"cannot write in the run folder {str(run_dir)!r}: {error.strerror or error}") from None
     print(f"run folder: {run_dir}", flush=True)
     seed = config.seed + steps  # a resumed run draws new episodes, reproducibly
-    resuming = checkpoint is not None
     venv = build_vec_env(config, seed, run_dir / "monitor", append=resuming)
     eval_env = build_vec_env(config, seed + 10_000, run_dir / "eval", 1, resuming) if config.eval.every_steps else None
-    normalise = config.env.normalize_observation or config.env.normalize_reward
-    if normalise:
-        statistics = None if checkpoint is None else checkpoint.with_name(f"vecnormalize_{steps}_steps.pkl")
+    if config.env.normalize_observation or config.env.normalize_reward:
+        statistics = None if unit is None else unit / persistence.NORMALISATION_FILE
         if statistics is not None and statistics.is_file():
-            venv = VecNormalize.load(str(statistics), venv)
+            venv = persistence.load_normalisation(statistics, venv, training=True)
         else:
             venv = VecNormalize(venv, norm_obs=config.env.normalize_observation,
                                 norm_reward=config.env.normalize_reward)  # fmt: skip
         if eval_env is not None:
             eval_env = VecNormalize(eval_env, training=False, norm_obs=config.env.normalize_observation,
                                     norm_reward=False)  # fmt: skip
-    if checkpoint is None:
+    if unit is None:
         model = build_model(config, venv, run_dir)
     else:
-        model = algorithm_class(config.algorithm.name).load(
-            checkpoint, env=venv, device=config.device, tensorboard_log=str(run_dir / "tb")
-        )
-        buffer = checkpoint.with_name(f"replay_buffer_{steps}_steps.pkl")
-        if config.algorithm.name in OFF_POLICY and buffer.is_file():
-            model.load_replay_buffer(buffer)
+        model = load_for_training(config, unit, venv, run_dir)
         model.set_random_seed(seed)
-    callbacks = _callbacks(config, run_dir, eval_env, run_dir / "eval" / "evaluations.npz" if checkpoint else None)
+        buffered = replay_transitions(model)
+        print(f"resuming from {unit} (step {steps}" + ("" if buffered is None else
+              f", {buffered} transitions in the replay buffer") + ")", flush=True)  # fmt: skip
     remaining = max(config.total_timesteps - model.num_timesteps, 0)
     started = time.perf_counter()
-    try:
-        model.learn(
-            remaining, callback=callbacks, tb_log_name=config.algorithm.name, reset_num_timesteps=checkpoint is None,
-            progress_bar=progress_bar,
-        )  # fmt: skip
-    except KeyboardInterrupt:
-        path = save_checkpoint(model, run_dir)
-        print(f"\ninterrupted at step {model.num_timesteps}: saved {path}")
-        print(f"resume with: python train.py --resume {run_dir}")
-        _close(venv, eval_env)
-        return run_dir, False
-    model.save(run_dir / "final_model.zip")
+    with StopRequest() as stop:
+        callbacks = _callbacks(config, run_dir, eval_env, stop, steps)
+        try:
+            model.learn(
+                remaining, callback=callbacks, tb_log_name=config.algorithm.name, reset_num_timesteps=unit is None,
+                progress_bar=progress_bar,
+            )  # fmt: skip
+        except TrainingInterrupted:
+            checkpoint = callbacks.callbacks[0]
+            model.num_timesteps = checkpoint.consistent_steps  # an on-policy rollout in progress is not kept
+            path = save_checkpoint(model, run_dir, checkpoint.positions)
+            print(f"interrupted at step {model.num_timesteps}: saved {path}")
+            print(f"resume with: python train.py --resume {run_dir}")
+            _close(venv, eval_env)
+            return run_dir, False
+        except KeyboardInterrupt:
+            found = checkpoints(run_dir)
+            print(f"\nstopped at once: the newest complete checkpoint is {found[-1][1] if found else 'none'}"
+                  + (f"; resume with: python train.py --resume {run_dir}" if found else ""))  # fmt: skip
+            _close(venv, eval_env)
+            return run_dir, False
+        except RunError:
+            _close(venv, eval_env)
+            raise
+    write_model_unit(model, run_dir, "final", {"kind": "final"})
     if not checkpoints(run_dir) or checkpoints(run_dir)[-1][0] != model.num_timesteps:  # not saved at this step yet
-        save_checkpoint(model, run_dir)
-    if model.get_vec_normalize_env() is not None:
-        model.get_vec_normalize_env().save(str(run_dir / "vecnormalize.pkl"))
+        save_checkpoint(model, run_dir, monitor_positions(run_dir))
     elapsed = time.perf_counter() - started
-    print(f"trained {model.num_timesteps} steps ({remaining} in {elapsed:.0f} s): {run_dir / 'final_model.zip'}")
+    print(f"trained {model.num_timesteps} steps ({remaining} in {elapsed:.0f} s): {run_dir / 'final'}")
     _close(venv, eval_env)
     return run_dir, True
 
@@ -344,7 +591,18 @@ def main(argv: list[str] | None = None) -> int:
                         help="override a config key, e.g. --set total_timesteps=1000 --set env.n_envs=2")  # fmt: skip
     parser.add_argument("--seed", type=int, help="shorthand for --set seed=N")
     parser.add_argument("--run-dir", default="runs", help="root folder of the runs (default: runs)")
-    parser.add_argument("--resume", help="a run folder (its newest checkpoint) or a checkpoint to continue")
+    parser.add_argument(
+        "--resume",
+        help="a run folder (its newest whole checkpoint) or one of its checkpoints/<N>_steps to continue; it reads "
+        "the checkpoint's replay buffer, a pickle: resume only runs you made yourself",
+    )
+    parser.add_argument(
+        "--resume-without",
+        action="append",
+        default=[],
+        choices=sorted(RESUMABLE_PARTS),
+        help="resume even though the checkpoint lacks this part (an empty replay buffer, fresh normalisation)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument(
         "--no-eval",
@@ -364,8 +622,9 @@ def main(argv: list[str] | None = None) -> int:
             config = config_from_dict(saved)
         else:
             config = load_config(args.config or DEFAULT_CONFIG, overrides)
-        run_dir, finished = train(config, args.run_dir, args.resume, progress_bar=not args.no_progress)
-    except ConfigError as error:
+        run_dir, finished = train(config, args.run_dir, args.resume, progress_bar=not args.no_progress,
+                                  resume_without=tuple(args.resume_without))  # fmt: skip
+    except (ConfigError, RunError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     if finished and not args.no_eval:

@@ -27,6 +27,15 @@ def run(script: str, *args, timeout: float = 600) -> subprocess.CompletedProcess
     return subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
 
 
+def transitions_in(buffer: Path) -> int:
+    """Transitions in a replay buffer pickle that this test's own training wrote."""
+    import pickle
+
+    with open(buffer, "rb") as file:
+        replay = pickle.load(file)
+    return int(replay.size() * replay.n_envs)
+
+
 def run_folder(output: str) -> Path:
     line = next(line for line in output.splitlines() if line.startswith("run folder: "))
     return Path(line.removeprefix("run folder: "))
@@ -37,7 +46,7 @@ def saved_algorithm(run_dir: Path) -> str:
 
 
 def checkpoint_steps(run_dir: Path) -> list[int]:
-    return sorted(int(p.name.split("_")[1]) for p in (run_dir / "checkpoints").glob("model_*_steps.zip"))
+    return sorted(int(p.name.split("_")[0]) for p in (run_dir / "checkpoints").glob("*_steps") if p.is_dir())
 
 
 @pytest.mark.parametrize(
@@ -57,7 +66,7 @@ def test_train_checkpoint_resume_eval(tmp_path, config, extra):
     assert first.returncode == 0, first.stderr[-3000:]
     run_dir = run_folder(first.stdout)
     assert run_dir.parent.name == Path(config).stem and run_dir.name.endswith("-seed0")
-    for name in ("config.yaml", "command.txt", "final_model.zip", "best_model.zip", "eval/evaluations.npz"):
+    for name in ("config.yaml", "command.txt", "final/model.zip", "best/model.zip", "eval/evaluations.npz"):
         assert (run_dir / name).is_file(), name
     # A finished run is evaluated at once, as eval.py does (eval.episodes = 1 episode here), with curves and video.
     final = json.loads((run_dir / "evaluation.json").read_text())
@@ -77,11 +86,13 @@ def test_train_checkpoint_resume_eval(tmp_path, config, extra):
     assert checkpoint_steps(run_dir) == [128, 256]
     saved = yaml.safe_load((run_dir / "config.yaml").read_text())
     assert saved["total_timesteps"] == 256 and saved["env"]["id"] == load_config(ROOT / config).env.id
-    if saved["env"]["normalize_observation"]:
-        assert (run_dir / "vecnormalize.pkl").is_file()
-        assert (run_dir / "checkpoints/vecnormalize_256_steps.pkl").is_file()
-    if saved["algorithm"]["her"] is not None:
-        assert (run_dir / "checkpoints/replay_buffer_256_steps.pkl").is_file()
+    if saved["env"]["normalize_observation"]:  # statistics in a plain npz, no pickle
+        assert (run_dir / "final/vecnormalize.npz").is_file() and (run_dir / "best/vecnormalize.npz").is_file()
+        assert (run_dir / "checkpoints/256_steps/vecnormalize.npz").is_file()
+        assert not list(run_dir.rglob("*.pkl"))
+    if saved["algorithm"]["her"] is not None:  # only the newest checkpoint keeps its (large) replay buffer
+        assert (run_dir / "checkpoints/256_steps/replay_buffer.pkl").is_file()
+        assert not (run_dir / "checkpoints/128_steps/replay_buffer.pkl").exists()
 
     resumed = run("train.py", "--resume", str(run_dir), "--set", "total_timesteps=512", "--no-progress")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
@@ -150,7 +161,9 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
     run_dir = monitor.parent.parent
     steps = checkpoint_steps(run_dir)
     assert len(steps) == 1 and 100 <= steps[0] < 100000
-    assert (run_dir / f"checkpoints/replay_buffer_{steps[0]}_steps.pkl").is_file()
+    assert f"saved {run_dir / 'checkpoints' / f'{steps[0]}_steps'}" in stdout
+    buffer = run_dir / f"checkpoints/{steps[0]}_steps/replay_buffer.pkl"
+    assert transitions_in(buffer) == steps[0]  # every step counted is in the buffer
 
 
 @pytest.mark.parametrize(
@@ -203,11 +216,13 @@ def test_every_shipped_config_is_valid():
 def test_eval_errors(tmp_path):
     missing = run("eval.py", str(tmp_path / "nope.zip"))
     assert missing.returncode == 2 and "does not exist" in missing.stderr
-    corrupt = tmp_path / "run" / "final_model.zip"
-    corrupt.parent.mkdir()
+    corrupt = tmp_path / "run" / "final" / "model.zip"
+    corrupt.parent.mkdir(parents=True)
     corrupt.write_bytes(b"not a zip")
     (tmp_path / "run" / "config.yaml").write_text(yaml.safe_dump({"env": {"id": "MagBot/Reach-v0"}}))
-    result = run("eval.py", str(tmp_path / "run"))
+    result = run("eval.py", str(tmp_path / "run"))  # a unit without its manifest: never whole
+    assert result.returncode == 2 and "incomplete or damaged" in result.stderr
+    result = run("eval.py", str(corrupt))  # the file itself
     assert result.returncode == 2 and "not a Stable-Baselines3 model" in result.stderr
     assert "Traceback" not in result.stderr
 
