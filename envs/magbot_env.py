@@ -23,6 +23,23 @@ from magbot_rl.sim.simulation import Simulation
 from magbot_rl.tasks import TASKS
 
 
+def episode_end(
+    success: bool, collided: bool, off_layout: bool, warnings: dict[str, int]
+) -> tuple[bool, bool, str | None, str | None]:
+    """``terminated, truncated, termination_reason, truncation_reason`` of a step.
+
+    ``collided`` counts only where collisions end the episode. Any physics warning truncates it (terminated
+    False: the state is not the task's outcome) with a reason naming the warnings, ``"mujoco_warnings: <names>"``;
+    otherwise the first of ``"success"``, ``"collision"``, ``"object_off_layout"`` that holds terminates it.
+    """
+    if warnings:
+        return False, True, None, "mujoco_warnings: " + ", ".join(sorted(warnings))
+    for reason, ended in (("success", success), ("collision", collided), ("object_off_layout", off_layout)):
+        if ended:
+            return True, False, reason, None
+    return False, False, None, None
+
+
 class MagBotEnv(gym.Env):
     """One Gripper MagBot performing a task (by name, see :data:`magbot_rl.tasks.TASKS`); one step is one 40 ms
     control period. ``motion_limits`` (a mapping of :class:`~magbot_rl.control.planner.MotionLimits` fields) and
@@ -94,10 +111,12 @@ class MagBotEnv(gym.Env):
     def _observe(self):
         magbot = self.magbot
         parts = [magbot.proprioception(), self.action_map.observation(magbot), self.task.observation(self.sim)]
-        flat = np.minimum(np.maximum(np.concatenate(parts), self._low), self._high).astype(np.float32)
+        # fmax/fmin, not maximum/minimum: they drop NaN, so a NaN entry (bad physics, which also truncates the
+        # episode) becomes the lower bound and +-inf the bound on its side; the bounds are finite.
+        flat = np.fmin(np.fmax(np.concatenate(parts), self._low), self._high).astype(np.float32)
         if not self.task.goal_conditioned:
             return flat
-        clip = lambda g: np.minimum(np.maximum(g, self._goal_low), self._goal_high).astype(np.float32)  # noqa: E731
+        clip = lambda g: np.fmin(np.fmax(g, self._goal_low), self._goal_high).astype(np.float32)  # noqa: E731
         return {"observation": flat, "achieved_goal": clip(self.task.achieved_goal(self.sim)),
                 "desired_goal": clip(self.task.goal)}  # fmt: skip
 
@@ -133,10 +152,14 @@ class MagBotEnv(gym.Env):
         info.update({f"reward_{k}": float(v[0]) for k, v in goal_terms.items()})
         info["is_success"] = bool(success[0])
         reward = float(sum(v for k, v in info.items() if k.startswith("reward_")))
-        terminated = info["is_success"] or (bool(collisions) and self.task.config.terminate_on_collision)
+        info["warnings"] = self.sim.warnings()  # since reset: an instability is reported until the episode ends
+        collided = bool(collisions) and self.task.config.terminate_on_collision
+        terminated, truncated, info["termination_reason"], info["truncation_reason"] = episode_end(
+            info["is_success"], collided, bool(self.sim.cubes_off_layout()), info["warnings"]
+        )
         if self.render_mode == "human":
             self.render()
-        return observation, reward, terminated, False, info
+        return observation, reward, terminated, truncated, info
 
     def _goals(self, observation) -> tuple[np.ndarray, np.ndarray]:
         """Achieved and desired goal that the reward and the success are computed from."""

@@ -174,3 +174,79 @@ def _success_rate(env_id, mode, episodes, **kwargs):
 )
 def test_scripted_expert_solves_the_task(env_id, mode, kwargs, required):
     assert _success_rate(env_id, mode, 50, **kwargs) >= required
+
+
+STEP_KEYS = {"warnings", "termination_reason", "truncation_reason", "is_success", "collisions", "released"}
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_every_step_info_has_the_same_keys_and_a_reason_where_it_ends(env_id):
+    env = _make(env_id, "gripper")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    keys = None
+    for _ in range(15):
+        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        keys = keys or set(info)
+        assert set(info) == keys and STEP_KEYS <= keys  # SB3's Monitor and HER copy infos: the same keys each step
+        assert info["warnings"] == {} and info["truncation_reason"] is None  # healthy physics
+        assert (info["termination_reason"] is not None) == terminated
+        if terminated or truncated:
+            env.reset()
+    env.close()
+
+
+def test_physics_warnings_truncate_the_episode_with_an_observation_inside_its_space():
+    env = _make("MagBot/PickPlace-v0", "gripper")
+    sim = env.unwrapped.sim
+    env.reset(seed=0)
+    sim.data.qvel[sim.model.jnt_dofadr[sim.model.joint("cube0/cube").id]] = 1e11  # beyond MuJoCo's 1e10 limit
+    obs, reward, terminated, truncated, info = env.step(np.zeros(env.action_space.shape, np.float32))
+    assert truncated and not terminated and info["termination_reason"] is None
+    assert info["warnings"].get("mjWARN_BADQVEL", 0) >= 1
+    assert "mjWARN_BADQVEL" in info["truncation_reason"]
+    assert env.observation_space.contains(obs)
+    env.reset(seed=0)  # the warnings belong to the episode
+    assert env.step(np.zeros(env.action_space.shape, np.float32))[-1]["warnings"] == {}
+    # NaN (here in the task's part of the observation) is replaced by a bound, never passed on.
+    bounds = env.unwrapped.task.observation_bounds()
+    env.unwrapped.task.observation = lambda sim: np.full(len(bounds[0]), np.nan)
+    obs, *_ = env.step(np.zeros(env.action_space.shape, np.float32))
+    assert env.observation_space.contains(obs) and np.isfinite(obs["observation"]).all()
+    env.close()
+
+
+def test_a_cube_knocked_off_the_layout_ends_the_episode():
+    env = _make("MagBot/PickPlace-v0", "gripper")
+    sim = env.unwrapped.sim
+    env.reset(seed=0)
+    # Knocked off in a corner far from the MagBot: 0.5 m/s outwards from 3 cm above the tiles, 2 cm from the edge;
+    # beyond the edge nothing holds it: it falls, 4.6 cm to one edge below the tiles in 97 ms (about 3 steps).
+    sim.place_cube((0.02, 0.02, 0.03))
+    sim.data.qvel[sim.model.jnt_dofadr[sim.model.joint("cube0/cube").id]] = -0.5
+    for _ in range(10):
+        _, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape, np.float32))
+        if terminated or truncated:
+            break
+    assert terminated and not truncated and info["termination_reason"] == "object_off_layout"
+    position = sim.cube_pose()[0]
+    assert position[2] < -0.016 and position[0] > -0.2  # below the tiles, not yet far out
+    assert sim.time_s <= 5 * env.unwrapped.control_period_s
+    env.close()
+
+
+@pytest.mark.parametrize(
+    ("success", "collided", "off_layout", "warnings", "expected"),
+    [
+        (False, False, False, {}, (False, False, None, None)),
+        (True, True, True, {}, (True, False, "success", None)),
+        (False, True, True, {}, (True, False, "collision", None)),
+        (False, False, True, {}, (True, False, "object_off_layout", None)),
+        (True, False, True, {"mjWARN_BADQACC": 2, "non_finite_state": 1},
+         (False, True, None, "mujoco_warnings: mjWARN_BADQACC, non_finite_state")),
+    ],
+)  # fmt: skip
+def test_episode_end_reasons(success, collided, off_layout, warnings, expected):
+    from envs.magbot_env import episode_end
+
+    assert episode_end(success, collided, off_layout, warnings) == expected

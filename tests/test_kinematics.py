@@ -1,6 +1,8 @@
 """Kinematics against values worked out from the SPEC and the paper (IK and FK, both modes), the IK/FK round trip,
 the workspace check and bad input."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -204,3 +206,70 @@ def test_lowest_pad_height_matches_the_pad_boxes_of_the_model():
             world = data.geom_xpos[geom] + corners @ data.geom_xmat[geom].reshape(3, 3).T
             lowest = min(lowest, world[:, 2].min())
         np.testing.assert_allclose(lowest_pad_height(np.array(pose)), lowest, atol=2e-5)
+
+
+def test_the_sampler_refuses_a_layout_that_cannot_hold_a_magbot_and_gives_empty_batches():
+    rng = np.random.default_rng(0)
+    # Movers 1 and 2 stand at least d12(z_p_max) = 2 (x_b12 + x_t12 + sqrt(K12^2 - (z_p_max - z_b12 - z_t12)^2))
+    # = 0.476 m apart, worked from the SPEC numbers: one tile (or 2 x 2) has no room for both 0.155 m movers.
+    z_p_max = Z_B3 + Z_T3 + K3
+    d12_min = 2 * (X_B12 + X_T12 + np.sqrt(K12**2 - (z_p_max - Z_B12 - Z_T12) ** 2))
+    assert d12_min == pytest.approx(0.476, abs=1e-3)
+    for layout in (TileLayout.grid(1, 1), TileLayout.grid(2, 2)):
+        with pytest.raises(ValueError, match=rf"cannot hold a MagBot.*at least {d12_min:.3f} m"):
+            sample_reachable_poses(rng, 1, layout)
+    # One row of four tiles is long enough, but mover 3 stands beside the row in default mode: found by sampling.
+    with pytest.raises(ValueError, match="none of the .* poses drawn passes the workspace check"):
+        sample_reachable_poses(rng, 1, TileLayout.grid(4, 1), False)
+    single = sample_reachable_poses(rng, 1, TileLayout.grid(4, 1), True)  # single-track fits: mover 3 in line
+    assert check_workspace(single, True, TileLayout.grid(4, 1)) == 0
+    assert sample_reachable_poses(rng, 0, TileLayout.grid(1, 1)).shape == (0, 7)
+    for count in (-1, 2.5, True):
+        with pytest.raises(ValueError, match="count must be an integer >= 0"):
+            sample_reachable_poses(rng, count)
+    with pytest.raises(ValueError, match="gamma_range_rad must be a finite"):
+        sample_reachable_poses(rng, 1, gamma_range_rad=(0.0, np.nan))
+
+
+POSE = np.array([0.48, 0.36, 0.38, 0.0, 0.0, 0.0, 0.01])
+
+
+def _fk(**parameters):
+    return forward_kinematics(inverse_kinematics(POSE), **parameters)
+
+
+def _sample(**parameters):
+    return sample_reachable_poses(np.random.default_rng(0), 1, **parameters)
+
+
+BAD_PARAMETERS = {  # id: (call, what the error must say)
+    "z_m_nan": (lambda: inverse_kinematics(POSE, z_m=np.nan), "z_m must be a finite"),
+    "z_m_negative": (lambda: inverse_kinematics(POSE, z_m=-0.001), "z_m must be a finite"),
+    "gamma_ref_nan": (lambda: _fk(gamma_ref=np.nan), "gamma_ref must be finite"),
+    "gamma_ref_inf_entry": (lambda: _fk(gamma_ref=[0.0, np.inf]), "gamma_ref must be finite"),
+    "fk_z_m_inf": (lambda: _fk(z_m=np.inf), "z_m must be a finite"),
+    "single_track_string": (lambda: inverse_kinematics(POSE, single_track="no"), r"must be a bool .*np\.bool_"),
+    "single_track_int": (lambda: check_workspace(POSE, 1), "single_track must be a bool"),
+    "single_track_floats": (lambda: check_workspace(POSE, np.array([0.0])), "single_track must be a bool"),
+    "mover_size_nan": (lambda: check_workspace(POSE, mover_size_m=np.nan), "mover_size_m must be a finite"),
+    "mover_size_zero": (lambda: check_workspace(POSE, mover_size_m=0.0), "mover_size_m must be a finite"),
+    "geometry_nan": (lambda: inverse_kinematics(POSE, geometry=dataclasses.replace(G, k3=np.nan)), "k3 = nan is not"),
+    "geometry_negative": (lambda: check_workspace(POSE, geometry=dataclasses.replace(G, n=-0.1)), "n = -0.1 must be"),
+    "sampler_z_m_nan": (lambda: _sample(z_m=np.nan), "z_m must be a finite"),
+    "sampler_single_track_string": (lambda: _sample(single_track="no"), "single_track must be a bool"),
+}
+
+
+@pytest.mark.parametrize(("call", "match"), list(BAD_PARAMETERS.values()), ids=list(BAD_PARAMETERS))
+def test_bad_parameters_raise_instead_of_giving_nan(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_bool_modes_of_every_kind_are_accepted():
+    movers = inverse_kinematics(POSE, single_track=True)
+    np.testing.assert_array_equal(inverse_kinematics(POSE, single_track=np.bool_(True)), movers)
+    batch = inverse_kinematics(np.stack([POSE, POSE]), single_track=[True, False])  # a list of bools
+    np.testing.assert_array_equal(batch[0], movers)
+    np.testing.assert_array_equal(batch[1], inverse_kinematics(POSE, single_track=False))
+    assert forward_kinematics(movers, gamma_ref=np.float32(0.1))[1]  # any real finite heading

@@ -2,7 +2,10 @@
 grasps and carries the cube, respects the motion limits, classifies collisions (also between control steps) and
 rejects bad commands."""
 
+import dataclasses
+
 import gymnasium
+import mujoco
 import numpy as np
 import pytest
 
@@ -11,12 +14,13 @@ from magbot_rl.control.planner import MotionLimits
 from magbot_rl.experts import expert_for
 from magbot_rl.model.kinematics import mover_distances
 from magbot_rl.model.layout import squares_overlap
-from magbot_rl.model.scene import MagBotConfig, PedestalConfig, SceneConfig
+from magbot_rl.model.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
 from tests.conftest import CUBE_XYZ, POSITION_TOL_M, assert_pose_close, grasp_scene
 
 SETTLE_PERIODS = 50  # 2 s at the default 40 ms period
+N = 0.193  # alpha axis to gripper point (m), SPEC §3: how far a gripper holds a cube out beyond the tiles
 
 # Largest distance (m, 3-D) of the measured gripper point from its set-point at the end of any control step of a
 # scripted expert's episode; measured maxima over seeds 0..19 in the comments (seeds 0 and 1 are tested).
@@ -316,3 +320,117 @@ def test_unreachable_commands_are_projected_and_bad_ones_give_clear_errors():
         MotionLimits(speed_m_s=-1.0)
     with pytest.raises(ValueError, match="breaks"):
         SceneConfig(magbots=(MagBotConfig((0.48, 0.36, 0.6, 0, 0, 0, 0)),))
+
+
+def _moving_scene_with_everything() -> Simulation:
+    """The grasp scene plus a free mover, a few periods into a gripper and a mover command."""
+    scene = dataclasses.replace(grasp_scene(), free_movers=((1.05, 0.80, 0.0),))
+    sim = Simulation(scene, seed=5)
+    sim.magbots[0].command_gripper(np.array([0.42, 0.48, 0.20, -np.pi / 2, 0.0, 0.1, 0.017]))
+    sim.movers[3].command(np.array([0.95, 0.75, 0.2]))
+    sim.step(3)
+    return sim
+
+
+def _snapshot(sim: Simulation) -> dict:
+    magbot = sim.magbots[0]
+    return {
+        "qpos": sim.data.qpos.copy(), "qvel": sim.data.qvel.copy(), "time": np.array(sim.time_s),
+        "ctrl": sim.data.ctrl.copy(), "setpoints": sim.last_mover_setpoints(), "controls": sim.last_controls(),
+        "gripper_target": magbot.gripper_target(), "mover_targets": magbot.mover_targets(),
+        "pedestals": sim.model.body_pos.copy(), "rng": np.array(sim.rng.bit_generator.state["state"]["state"]),
+    }  # fmt: skip
+
+
+def test_a_refused_reset_or_scene_edit_changes_nothing():
+    sim = _moving_scene_with_everything()
+    before = _snapshot(sim)
+    magbot_movers = sim.magbots[0].mover_setpoints()
+    refusals = [
+        (lambda: sim.reset(seed=1, free_movers=np.zeros((2, 3))), r"free_movers must have shape \(1, 3\)"),
+        (lambda: sim.reset(seed=1, free_movers=[[np.nan, 0.5, 0.0]]), r"free_movers\[0\]\.x"),
+        (lambda: sim.reset(free_movers=[[1.30, 0.5, 0.0]]), r"movers \[3\] start off the tile layout"),
+        (lambda: sim.reset(free_movers=[magbot_movers[0]]), r"movers 0 and 3 overlap"),  # on MagBot's mover 1
+        (lambda: sim.reset(seed=1, magbot_poses=np.zeros((1, 7))), "breaks"),
+        (lambda: sim.reset(seed=1, magbot_poses=np.zeros((2, 7))), r"shape \(1, 7\)"),
+        (lambda: sim.place_cube((1e300, 0.6, 0.1)), "off the"),
+        (lambda: sim.place_cube((0.4, 0.5, 0.1), quat=(0.0, 0.0, 0.0, 0.0)), "non-zero"),
+        (lambda: sim.place_cube((0.4, 0.5, 0.1), cube=1), r"cube must be an index in \[0, 1\)"),
+        (lambda: sim.grip_cube(cube=1), r"cube must be an index in \[0, 1\)"),  # the pads were moved first
+        (lambda: sim.grip_cube(magbot=-1), r"magbot must be an index"),
+        (lambda: sim.move_pedestal((np.nan, 0.5)), r"centre_xy_m\[\]\.x"),
+        (lambda: sim.move_pedestal((0.4, 1.5)), "off the"),
+        (lambda: sim.move_pedestal((0.4, 0.5), pedestal=-1), r"pedestal must be an index"),
+    ]
+    for call, match in refusals:
+        with pytest.raises(ValueError, match=match):
+            call()
+        after = _snapshot(sim)
+        for key, value in before.items():
+            np.testing.assert_array_equal(after[key], value, err_msg=f"{key} changed by a refusal ({match})")
+    assert not sim.step(5)  # and it carries on as it was going
+    # Accepted, the same calls do what they say.
+    sim.reset(free_movers=[[0.95, 0.75, 0.2]])
+    np.testing.assert_allclose(sim.movers[3].pose()[[0, 1, 5]], [0.95, 0.75, 0.2])
+    sim.move_pedestal((0.5, 0.5))
+    np.testing.assert_allclose(sim.model.body("pedestal0/pedestal").pos[:2], [0.5, 0.5])
+
+
+def test_objects_with_non_finite_or_far_away_poses_are_refused():
+    with pytest.raises(ValueError, match=r"CubeConfig\.position_m\[\]\.x"):
+        CubeConfig((np.nan, 0.1, 0.008))
+    with pytest.raises(ValueError, match="CubeConfig.quat must be a finite non-zero"):
+        CubeConfig((0.4, 0.1, 0.008), quat=(np.inf, 0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="CubeConfig.mass_kg must be a finite number > 0"):
+        CubeConfig((0.4, 0.1, 0.008), mass_kg=0.0)
+    with pytest.raises(ValueError, match="PedestalConfig.size_xy_m must be two finite sizes > 0"):
+        PedestalConfig((0.4, 0.1), (0.0, 0.02))
+    # The 4 x 3 layout is 0.96 x 0.72 m; a 16 mm cube's centre may lie up to the gripper's reach N (0.193 m) plus
+    # half its edge beyond the tiles, fall up to one edge below the tile surface, and float up to 1 m.
+    allowed = r"allowed: x in \[-0\.201, 1\.161\], y in \[-0\.201, 0\.921\], z in \[-0\.016, 1\] m"
+    for position in ((1.162, 0.3, 0.1), (0.4, -0.202, 0.1), (0.4, 0.3, -0.017), (0.4, 0.3, 1.01)):
+        with pytest.raises(
+            ValueError, match=r"cubes\[0\]\.position_m .* is off the 0\.96 x 0\.72 m tile layout; " + allowed
+        ):
+            SceneConfig(cubes=(CubeConfig(position),))
+    with pytest.raises(ValueError, match=r"pedestals\[0\]"):
+        SceneConfig(pedestals=(PedestalConfig((1.19, 0.3), (0.06, 0.06)),))  # 0.03 m beyond the bound
+    sim = Simulation(SceneConfig(cubes=(CubeConfig((0.4, 0.6, 0.1)),)))
+    sim.step(2)
+    time_s = sim.time_s
+    for position in ((1e300, 0.6, 0.1), (0.4, np.inf, 0.1), (0.4, 0.6, -1.0)):
+        with pytest.raises(ValueError, match="off the|non-finite"):
+            sim.place_cube(position)
+    assert sim.time_s == time_s and sim.warnings() == {}  # nothing reached MuJoCo, whose reset would rewind time
+    sim.place_cube((0.96 + N + 0.008, 0.6, 0.1))  # at the bound
+    np.testing.assert_array_equal(sim.cube_pose()[0], [0.96 + N + 0.008, 0.6, 0.1])
+
+
+def test_physics_warnings_count_until_reset_and_never_reset_the_scene():
+    sim = Simulation(SceneConfig(cubes=(CubeConfig((0.4, 0.6, 0.1)),)))
+    sim.step(3)
+    time_s, movers = sim.time_s, sim.magbots[0].mover_poses()
+    sim.data.qvel[sim.model.jnt_dofadr[sim.model.joint("cube0/cube").id]] = 1e11  # beyond MuJoCo's 1e10 limit
+    sim.step(1)
+    assert sim.warnings().get("mjWARN_BADQVEL", 0) >= 1
+    # No reset to the model's origin (time 0, every mover at x = y = 0): the MagBot stands where it stood.
+    assert sim.time_s > time_s
+    np.testing.assert_allclose(sim.magbots[0].mover_poses(), movers, atol=1e-4)
+    first = sim.warnings()
+    sim.data.qvel[:] = 0.0
+    sim.step(3)  # healthy again: the earlier warning is still reported, and nothing new
+    assert sim.warnings() == first
+    sim.reset()
+    assert sim.warnings() == {}
+    assert sim.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_AUTORESET  # what kept the scene
+    # A state gone NaN inside a period (here through a NaN solver warm start): counted, and halted at the last
+    # finite state, the period's start, so that every measurement stays finite.
+    sim.step(2)
+    start = sim.data.qpos.copy(), sim.time_s
+    sim.data.qacc_warmstart[:] = np.nan
+    sim.step(1)
+    assert {"mjWARN_BADQACC", "non_finite_state"} <= set(sim.warnings())
+    np.testing.assert_array_equal(sim.data.qpos, start[0])
+    assert sim.time_s == start[1] and np.isfinite(sim.magbots[0].gripper_pose()).all()
+    sim.step(2)
+    assert sim.time_s == pytest.approx(start[1] + 2 * sim.control_period_s)  # it goes on from there

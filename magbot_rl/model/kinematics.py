@@ -10,6 +10,7 @@ A gripper pose is ``(x, y, z, alpha, beta, gamma, finger_opening)`` in metres an
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import functools
 import math
@@ -25,6 +26,10 @@ MOVER_FIELDS = ("x", "y", "gamma")
 _TOLERANCE = 1e-12
 # The published heights are rounded to 10 um (z = 0.36173 m at z_p_min); accept that and clip into range.
 HEIGHT_TOLERANCE_M = 1e-5
+# sample_reachable_poses gives up when its first this many drawn poses all fail the workspace check (a third of a
+# second). A layout that can hold a MagBot accepts far more: 7 % on the lab's 4 x 3 tiles, 1 in 40,000 on the
+# tightest measured (one row of three tiles, single-track), refused by chance there with probability exp(-25).
+MAX_REJECTED_DRAWS = 1_000_000
 
 
 def require_finite(array: np.ndarray, name: str, fields: tuple[str, ...]) -> np.ndarray:
@@ -40,6 +45,64 @@ def require_finite(array: np.ndarray, name: str, fields: tuple[str, ...]) -> np.
         more = f" and {len(bad) - 8} more" if len(bad) > 8 else ""
         raise ValueError(f"non-finite values (NaN or inf) in {', '.join(entries)}{more}; all entries must be finite")
     return array
+
+
+def _finite_scalar(value: object) -> float:
+    """``value`` as a float, NaN where it is no real scalar (a string, a sequence, None)."""
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.nan
+
+
+@functools.lru_cache(maxsize=8)
+def _geometry_errors(geometry: MagBotGeometry) -> tuple[str, ...]:
+    """What is wrong with a geometry (empty when it is usable); cached: computed once per geometry."""
+    g = geometry
+    values = {f.name: getattr(g, f.name) for f in dataclasses.fields(g)}
+    errors = [f"{name} = {value!r} is not a finite number" for name, value in values.items()
+              if not math.isfinite(_finite_scalar(value))]  # fmt: skip
+    if errors:
+        return tuple(errors)
+    lengths = ("n", "k12", "k3", "finger_opening_max_m", "pad_thickness_m", "pad_half_width_m", "pad_half_length_m")
+    errors = [f"{name} = {values[name]} must be > 0" for name in lengths if values[name] <= 0]
+    if g.k3 <= g.y_b3 + g.y_t3:
+        errors.append(f"k3 = {g.k3} must exceed y_b3 + y_t3 = {g.y_b3 + g.y_t3} (else no lowest platform height)")
+    if g.alpha_min_rad > g.alpha_max_rad or g.tile_clearance_m < 0:
+        errors.append("alpha_min_rad must be <= alpha_max_rad and tile_clearance_m >= 0")
+    return tuple(errors)
+
+
+def require_parameters(
+    z_m: float = MOVER.z_m,
+    geometry: MagBotGeometry = GEOMETRY,
+    single_track: np.ndarray | bool = False,
+    mover_size_m: float = MOVER.mover_size_m,
+    gamma_ref: np.ndarray | float = 0.0,
+) -> None:
+    """Raise ``ValueError`` naming the first parameter of a kinematics call that is not allowed: ``z_m`` a finite
+    altitude >= 0 (m), ``geometry`` finite and consistent numbers, ``single_track`` a bool or a bool array
+    (``np.bool_``), ``mover_size_m`` a finite edge > 0 (m), ``gamma_ref`` finite (rad, scalar or array).
+
+    Cheap: scalar checks, the geometry's once per geometry; the compiled kernels themselves check nothing."""
+    z = _finite_scalar(z_m)
+    if not (math.isfinite(z) and z >= 0.0):
+        raise ValueError(f"z_m must be a finite mover altitude >= 0 m, got {z_m!r}")
+    size = _finite_scalar(mover_size_m)
+    if not (math.isfinite(size) and size > 0.0):
+        raise ValueError(f"mover_size_m must be a finite mover edge > 0 m, got {mover_size_m!r}")
+    if not isinstance(single_track, (bool, np.bool_)) and np.asarray(single_track).dtype != np.bool_:
+        raise ValueError(f"single_track must be a bool or an array of bools (np.bool_), got {single_track!r}")
+    if not (isinstance(gamma_ref, float) and math.isfinite(gamma_ref)):
+        reference = np.asarray(gamma_ref)
+        if reference.dtype.kind not in "biuf" or not np.isfinite(reference).all():
+            raise ValueError(f"gamma_ref must be finite real heading(s) in rad, got {gamma_ref!r}")
+    if geometry is not GEOMETRY:
+        if not isinstance(geometry, MagBotGeometry):
+            raise ValueError(f"geometry must be a MagBotGeometry, got {type(geometry).__name__}")
+        errors = _geometry_errors(geometry)
+        if errors:
+            raise ValueError(f"geometry is not usable: {'; '.join(errors)}")
 
 
 def platform_height(pose: np.ndarray, z_m: float = MOVER.z_m, geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:
@@ -137,8 +200,10 @@ def to_linkage_coordinates(
     The set-point generator interpolates in these coordinates: theta's range [-theta_max, theta_max] is an
     interval that holds both modes (single-track below 0), a straight line between two valid poses keeps the
     platform height valid, and the map to the movers is smooth through the top height where the modes meet.
-    Heights are clipped into [z_p_min, z_p_max].
+    Heights are clipped into [z_p_min, z_p_max]. Raises ``ValueError`` for parameters
+    :func:`require_parameters` refuses.
     """
+    require_parameters(z_m, geometry, single_track)
     pose = np.asarray(pose, dtype=float)
     coords = np.array(pose, dtype=float)
     z_p = np.clip(platform_height(pose, z_m, geometry), geometry.z_p_min, geometry.z_p_max)
@@ -152,6 +217,7 @@ def from_linkage_coordinates(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Inverse of :func:`to_linkage_coordinates`: ``(..., 7) -> (..., 7)`` poses and ``(...)`` single-track flags
     (theta < 0; at theta = 0 both modes meet and the flag is False)."""
+    require_parameters(z_m, geometry)
     coords = np.asarray(coords, dtype=float)
     pose = np.array(coords, dtype=float)
     z_p = geometry.z_b3 + geometry.z_t3 + geometry.k3 * np.cos(coords[..., 2])
@@ -180,8 +246,10 @@ def inverse_kinematics(
     """Mover commands for gripper poses (SPEC §4): ``(..., 7) -> (..., 3, 3)`` rows (x_m, y_m, gamma_rad).
 
     ``single_track`` is a bool or a bool array broadcast with the batch shape. Raises ``ValueError`` for
-    non-finite input and for poses whose platform height lies outside [z_p_min, z_p_max].
+    non-finite input, for poses whose platform height lies outside [z_p_min, z_p_max] and for parameters
+    :func:`require_parameters` refuses.
     """
+    require_parameters(z_m, geometry, single_track)
     pose = require_finite(pose, "pose", POSE_FIELDS)
     z_p = platform_height(pose, z_m, geometry)
     out_of_range = (z_p < geometry.z_p_min - HEIGHT_TOLERANCE_M) | (z_p > geometry.z_p_max + HEIGHT_TOLERANCE_M)
@@ -207,8 +275,10 @@ def forward_kinematics(
     ``(..., 3, 3) -> (..., 7), (...)`` bool single-track flags. Mover positions fix the platform heading only
     modulo 2 pi, so gamma is the branch nearest ``gamma_ref`` (pass the previous gamma to follow a multi-turn
     rotation); the mover yaws themselves are used as given, never wrapped. Raises ``ValueError`` for non-finite
-    input and for mover 1-2 distances the linkage cannot take.
+    input (``gamma_ref`` included), for mover 1-2 distances the linkage cannot take and for parameters
+    :func:`require_parameters` refuses.
     """
+    require_parameters(z_m, geometry, gamma_ref=gamma_ref)
     g = geometry
     movers = np.asarray(movers, dtype=float)
     if movers.ndim < 2 or movers.shape[-2:] != (3, 3):
@@ -300,6 +370,7 @@ def pads_lowest_z(z: float, alpha: float, beta: float, f: float, pad: np.ndarray
 def lowest_pad_height(pose: np.ndarray, geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:
     """Height (m) of the lowest point of the finger pads for gripper poses ``(..., 7) -> (...)``; the workspace
     keeps it at least ``tile_clearance_m`` above the tiles."""
+    require_parameters(geometry=geometry)
     pose = np.asarray(pose, dtype=float)
     flat = np.ascontiguousarray(pose).reshape(-1, 7)
     pad = pad_dimensions(geometry)
@@ -324,8 +395,10 @@ def check_workspace(
     """Which workspace limits each pose breaks: ``(..., 7) -> (...)`` int array of :class:`Limit` flags.
 
     Without a ``layout`` the tile check is skipped. Mover checks use the platform height clipped into range,
-    so a pose that breaks the height limit still reports where its movers would go.
+    so a pose that breaks the height limit still reports where its movers would go. Raises ``ValueError`` for
+    non-finite poses and for parameters :func:`require_parameters` refuses.
     """
+    require_parameters(z_m, geometry, single_track, mover_size_m)
     pose = require_finite(pose, "pose", POSE_FIELDS)
     flat, signs = _batch(pose, single_track)
     flags = np.empty(len(flat), dtype=np.int64)
@@ -398,6 +471,23 @@ def describe_limits(flags: int) -> list[str]:
     return [limit.name for limit in Limit if limit and int(flags) & limit]
 
 
+def _require_room_for_a_magbot(layout: TileLayout, geometry: MagBotGeometry) -> None:
+    """Raise ``ValueError`` where a layout is too small for any MagBot pose (a necessary condition only).
+
+    Movers 1 and 2 are at least d12 at z_p_max apart, and a mover wholly on the tiles has its centre at least half
+    its edge inside the layout's rectangle (its footprint holds that circle at any yaw): both centres lie in the
+    rectangle shrunk by half an edge on every side, whose diagonal must reach d12."""
+    d12_min = float(mover_distances(geometry.z_p_max, False, geometry)[0])
+    inner = np.maximum(np.array(layout.size_m) - MOVER.mover_size_m, 0.0)
+    if np.hypot(*inner) < d12_min:
+        raise ValueError(
+            f"the {layout.mask.shape} tile layout of {layout.size_m[0]:.3f} x {layout.size_m[1]:.3f} m cannot hold a "
+            f"MagBot: movers 1 and 2 stand at least {d12_min:.3f} m apart with their {MOVER.mover_size_m} m "
+            f"footprints on the tiles, so the layout shrunk by one mover edge ({inner[0]:.3f} x {inner[1]:.3f} m) "
+            f"needs a diagonal of at least {d12_min:.3f} m"
+        )
+
+
 def sample_reachable_poses(
     rng: np.random.Generator,
     count: int,
@@ -411,13 +501,35 @@ def sample_reachable_poses(
 ) -> np.ndarray:
     """``count`` random gripper poses ``(count, 7)`` that pass :func:`check_workspace` (rejection sampling).
 
-    Without a layout, x and y are drawn from [0, 1] m.
+    Without a layout, x and y are drawn from [0, 1] m. Raises ``ValueError`` for a count that is no integer >= 0,
+    non-finite angle ranges, parameters :func:`require_parameters` refuses, and where the first
+    :data:`MAX_REJECTED_DRAWS` poses drawn all fail the check: a layout (or angle ranges) that cannot hold a MagBot.
     """
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
+        raise ValueError(f"count must be an integer >= 0, got {count!r}")
+    require_parameters(z_m, geometry, single_track)
+    ranges = {"alpha_range_rad": alpha_range_rad, "gamma_range_rad": gamma_range_rad, "beta_range_rad": beta_range_rad}
+    for name, bounds in ranges.items():
+        if np.shape(bounds) != (2,) or not np.isfinite(np.asarray(bounds, dtype=float)).all():
+            raise ValueError(f"{name} must be a finite (low, high) pair in rad, got {bounds!r}")
+    if count == 0:
+        return np.zeros((0, 7))
+    if layout is not None:
+        _require_room_for_a_magbot(layout, geometry)
     extent = layout.size_m if layout is not None else (1.0, 1.0)
     accepted: list[np.ndarray] = []
-    total = 0
+    total = drawn = 0
     while total < count:
+        if total == 0 and drawn >= MAX_REJECTED_DRAWS:
+            where = "x, y in [0, 1] m" if layout is None else f"the {layout.mask.shape} tile layout"
+            raise ValueError(
+                f"none of the {drawn} poses drawn passes the workspace check: {where} cannot hold a MagBot with its "
+                f"three {MOVER.mover_size_m} m movers wholly on the tiles (single_track {single_track}, alpha "
+                f"{alpha_range_rad}, beta {beta_range_rad}, gamma {gamma_range_rad} rad); give a larger layout"
+            )
         batch = max(64, 4 * (count - total))
+        if total == 0 and drawn >= 4096:  # never on a usable layout (p < 1e-17 at 1 %): larger rounds, quick refusal
+            batch = max(batch, 65_536)
         z_p = rng.uniform(geometry.z_p_min, geometry.z_p_max, batch)
         alpha = rng.uniform(*alpha_range_rad, batch)
         pose = np.stack(
@@ -435,4 +547,5 @@ def sample_reachable_poses(
         good = pose[check_workspace(pose, single_track, layout, z_m, geometry) == 0]
         accepted.append(good)
         total += len(good)
+        drawn += batch
     return np.concatenate(accepted)[:count]

@@ -14,8 +14,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from magbot_rl.model.constants import GEOMETRY, MOVER, MagBotGeometry
+from magbot_rl.model.constants import CUBE_HALF_M, GEOMETRY, MOVER, MagBotGeometry
 from magbot_rl.model.kinematics import (
+    MOVER_FIELDS,
     POSE_FIELDS,
     check_workspace,
     describe_limits,
@@ -23,12 +24,76 @@ from magbot_rl.model.kinematics import (
     mover_distances,
     platform_height,
     require_finite,
+    require_parameters,
 )
 from magbot_rl.model.layout import TileLayout, squares_overlap
 
 ASSETS = Path(__file__).parent.parent / "assets"
 PHYSICS_TIMESTEP_S = 0.001  # the XPlanar control cycle
 MOVER_JOINTS = ("x", "y", "z", "alpha", "beta", "gamma")
+# Highest centre an object may have (m), far above anything the MagBot reaches (its gripper z stays below 0.42 m).
+OBJECT_MAX_HEIGHT_M = 1.0
+# How far an object's centre may lie beyond the tiles' rectangle (m): as far as a gripper holds it out over the
+# edge (the gripper point lies within n of the platform, which stands over the tiles). Transport's goal is 33 mm
+# beyond its layout's edge.
+OBJECT_REACH_M = GEOMETRY.n
+CUBE_HALF_SIZE_M = (CUBE_HALF_M, CUBE_HALF_M, CUBE_HALF_M)  # half extents of a cube along x, y, z
+
+
+def layout_bounds(layout: TileLayout, half_size_m: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Lowest and highest centre ``(3,)``, ``(3,)`` (x, y, z in m) of an object with half extents ``half_size_m`` that
+    is on ``layout``: in x and y within :data:`OBJECT_REACH_M` plus its half size of the tile grid's rectangle, in
+    z at most its own height below the tile surface (z = 0; one knocked off the tiles falls below that at once)
+    and at most :data:`OBJECT_MAX_HEIGHT_M` above it."""
+    half_x, half_y, half_z = half_size_m
+    size_x, size_y = layout.size_m
+    reach_x, reach_y = OBJECT_REACH_M + half_x, OBJECT_REACH_M + half_y
+    return np.array([-reach_x, -reach_y, -2.0 * half_z]), np.array(
+        [size_x + reach_x, size_y + reach_y, OBJECT_MAX_HEIGHT_M]
+    )
+
+
+def objects_on_layout(
+    layout: TileLayout, position_m: np.ndarray, half_size_m: tuple[float, float, float] = CUBE_HALF_SIZE_M
+) -> np.ndarray:
+    """Whether objects at centres ``position_m`` ``(..., 3)`` (m) are on the layout (:func:`layout_bounds`): ``(...)``
+    bool, False for NaN. An object knocked off the tiles falls below them and leaves these bounds."""
+    low, high = layout_bounds(layout, half_size_m)
+    position = np.asarray(position_m, dtype=float)
+    return ((position >= low) & (position <= high)).all(axis=-1)
+
+
+def require_on_layout(
+    layout: TileLayout, position_m: np.ndarray, name: str, half_size_m: tuple[float, float, float] = CUBE_HALF_SIZE_M
+) -> np.ndarray:
+    """``position_m`` as a ``(3,)`` float array, or ``ValueError`` saying what is wrong and what is allowed: a
+    finite centre (x, y, z) in m within :func:`layout_bounds`."""
+    position = np.asarray(position_m, dtype=float)
+    if position.shape != (3,):
+        raise ValueError(f"{name} must be one (x, y, z) position in m, shape (3,), got shape {position.shape}")
+    require_finite(position, name, ("x", "y", "z"))
+    if not objects_on_layout(layout, position, half_size_m):
+        low, high = layout_bounds(layout, half_size_m)
+        allowed = ", ".join(f"{axis} in [{a:.4g}, {b:.4g}]" for axis, a, b in zip("xyz", low, high))
+        raise ValueError(
+            f"{name} {position.tolist()} is off the {layout.size_m[0]:.3g} x {layout.size_m[1]:.3g} m tile layout; "
+            f"allowed: {allowed} m (within a gripper's reach of the tiles, its centre no more than its height below "
+            f"them, at most {OBJECT_MAX_HEIGHT_M} m above)"
+        )
+    return position
+
+
+def _require_positive(value: float, name: str, unit: str) -> None:
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number > 0 {unit}, got {value!r}")
+
+
+def require_quaternion(quat: np.ndarray, name: str = "quat") -> np.ndarray:
+    """``quat`` as a unit ``(4,)`` (w, x, y, z) array, or ``ValueError`` unless it is finite and non-zero."""
+    values = np.asarray(quat, dtype=float)
+    if values.shape != (4,) or not np.isfinite(values).all() or not np.linalg.norm(values) > 0:
+        raise ValueError(f"{name} must be a finite non-zero (w, x, y, z) quaternion, got {np.asarray(quat).tolist()}")
+    return values / np.linalg.norm(values)
 
 
 @dataclass(frozen=True)
@@ -37,6 +102,9 @@ class MagBotConfig:
 
     pose: tuple[float, ...] = (0.48, 0.36, 0.38, 0.0, 0.0, 0.0, 0.010)
     single_track: bool = False
+
+    def __post_init__(self) -> None:
+        require_parameters(single_track=self.single_track)  # a bool; the pose is checked with the layout
 
 
 @dataclass(frozen=True)
@@ -50,6 +118,14 @@ class CubeConfig:
     quat: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
     mass_kg: float = 0.004
 
+    def __post_init__(self) -> None:  # finite values here; whether the position is on the layout, in SceneConfig
+        position = np.asarray(self.position_m, dtype=float)
+        if position.shape != (3,):
+            raise ValueError(f"CubeConfig.position_m must be (x, y, z) in m, got {self.position_m!r}")
+        require_finite(position, "CubeConfig.position_m", ("x", "y", "z"))
+        require_quaternion(self.quat, "CubeConfig.quat")
+        _require_positive(self.mass_kg, "CubeConfig.mass_kg", "kg")
+
 
 @dataclass(frozen=True)
 class PedestalConfig:
@@ -58,6 +134,18 @@ class PedestalConfig:
     centre_xy_m: tuple[float, float]
     size_xy_m: tuple[float, float] = (0.06, 0.06)
     height_m: float = 0.1
+
+    def __post_init__(self) -> None:  # finite values here; whether the footprint is on the layout, in SceneConfig
+        require_finite(np.reshape(self.centre_xy_m, -1), "PedestalConfig.centre_xy_m", ("x", "y"))
+        size = np.asarray(self.size_xy_m, dtype=float)
+        if size.shape != (2,) or not (np.isfinite(size).all() and (size > 0).all()):
+            raise ValueError(f"PedestalConfig.size_xy_m must be two finite sizes > 0 m, got {self.size_xy_m!r}")
+        _require_positive(self.height_m, "PedestalConfig.height_m", "m")
+
+    @property
+    def half_size_m(self) -> tuple[float, float, float]:
+        """Half extents (x, y, z) of the block (m)."""
+        return self.size_xy_m[0] / 2, self.size_xy_m[1] / 2, self.height_m / 2
 
 
 @dataclass(frozen=True)
@@ -77,19 +165,19 @@ class SceneConfig:
     def __post_init__(self) -> None:
         if not (np.isfinite(self.mover_yaw_torque_nm) and self.mover_yaw_torque_nm > 0):
             raise ValueError(f"mover_yaw_torque_nm must be a positive finite number, got {self.mover_yaw_torque_nm}")
+        require_parameters(self.z_m)
         for index, magbot in enumerate(self.magbots):
             pose = require_finite(magbot.pose, f"magbots[{index}].pose", POSE_FIELDS)
             flags = int(check_workspace(pose, magbot.single_track, self.layout, self.z_m))
             if flags:
                 raise ValueError(f"magbots[{index}].pose {magbot.pose} breaks {describe_limits(flags)}")
-        starts = self.initial_movers()
-        on_tiles = self.layout.footprints_on_tiles(starts)
-        if not on_tiles.all():
-            raise ValueError(f"movers {np.flatnonzero(~on_tiles).tolist()} start off the tile layout")
-        for a in range(len(starts)):
-            for b in range(a + 1, len(starts)):
-                if squares_overlap(starts[a, :2], starts[a, 2], starts[b, :2], starts[b, 2]):
-                    raise ValueError(f"movers {a} and {b} overlap at the start")
+        require_finite(np.array(self.free_movers, dtype=float).reshape(-1, 3), "free_movers", MOVER_FIELDS)
+        require_mover_starts(self.layout, self.initial_movers())
+        for index, cube in enumerate(self.cubes):
+            require_on_layout(self.layout, cube.position_m, f"cubes[{index}].position_m")
+        for index, pedestal in enumerate(self.pedestals):
+            centre = (*pedestal.centre_xy_m, 0.0)
+            require_on_layout(self.layout, centre, f"pedestals[{index}].centre_xy_m (z 0)", pedestal.half_size_m)
 
     @property
     def n_movers(self) -> int:
@@ -102,6 +190,18 @@ class SceneConfig:
             np.array(self.free_movers, dtype=float).reshape(-1, 3)
         ]
         return np.concatenate(rows, axis=0)
+
+
+def require_mover_starts(layout: TileLayout, starts: np.ndarray) -> None:
+    """``ValueError`` unless every mover start ``(n_movers, 3)`` (x, y, gamma) has its footprint wholly on the
+    tiles and no two overlap."""
+    on_tiles = layout.footprints_on_tiles(starts)
+    if not on_tiles.all():
+        raise ValueError(f"movers {np.flatnonzero(~on_tiles).tolist()} start off the tile layout")
+    for a in range(len(starts)):
+        for b in range(a + 1, len(starts)):
+            if squares_overlap(starts[a, :2], starts[a, 2], starts[b, :2], starts[b, 2]):
+                raise ValueError(f"movers {a} and {b} overlap at the start")
 
 
 def magbot_joint_positions(
@@ -206,6 +306,9 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 10.0
+    # Bad physics must not silently restart the scene (time included): the simulation counts MuJoCo's warnings
+    # and the env ends the episode on them.
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
     size_x, size_y = config.layout.size_m

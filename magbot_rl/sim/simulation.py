@@ -4,7 +4,8 @@ objects.
 Python runs once per control period (default 40 ms): each MagBot handle plans (and checks) its movers' set-points
 for the period's physics steps, the free movers are planned together, ``mujoco.rollout`` runs the 1 ms steps in
 C, and the period's contact sensors and mover states are read back, so collisions between control steps are
-seen (:mod:`magbot_rl.sim.collisions`).
+seen (:mod:`magbot_rl.sim.collisions`). MuJoCo's warnings are counted from reset (its automatic reset is disabled
+in the model), and whatever moves things checks everything before it changes anything.
 """
 
 from __future__ import annotations
@@ -29,7 +30,17 @@ from magbot_rl.model.kinematics import (
     require_finite,
     sample_reachable_poses,
 )
-from magbot_rl.model.scene import MOVER_JOINTS, SceneConfig, build_model, magbot_joint_positions
+from magbot_rl.model.scene import (
+    CUBE_HALF_SIZE_M,
+    MOVER_JOINTS,
+    SceneConfig,
+    build_model,
+    magbot_joint_positions,
+    objects_on_layout,
+    require_mover_starts,
+    require_on_layout,
+    require_quaternion,
+)
 from magbot_rl.robot import MagBot, Mover
 from magbot_rl.sim.collisions import NO_COLLISIONS, Collisions, ContactClassifier
 
@@ -39,6 +50,12 @@ _UNBOUNDED = np.full(3, np.inf)
 # The planned 1 ms set-points must keep this share of the workspace margin (the rest absorbs the small detours
 # the planner takes where a target changes direction).
 _PLAN_MARGIN_SHARE = 0.5
+# What :meth:`Simulation.warnings` counts: MuJoCo's warnings by name, then the control periods that ended in a
+# non-finite state (NaN or inf in qpos, qvel or qacc; MuJoCo checks at each step's start, so a state gone bad in
+# a period's last step shows here first).
+WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(int(mujoco.mjtWarning.mjNWARNING))) + (
+    "non_finite_state",
+)
 
 
 @dataclass
@@ -146,6 +163,8 @@ class Simulation:
             Mover(self, k, k // 3 if k < 3 * n_magbots else None) for k in range(self.scene.n_movers)
         )
         self.rng = np.random.default_rng(seed)
+        self._warning_counts = np.zeros(len(WARNING_NAMES), dtype=np.int64)
+        self._warning_numbers = self.data.warning.number  # a view of data.warning[:].number
         self.reset(seed)
 
     @property
@@ -161,53 +180,27 @@ class Simulation:
         randomize: bool = False,
         free_movers: np.ndarray | None = None,
     ) -> None:
-        """Put every robot and cube back at its start and stop all motion (pedestals stay where they were moved).
+        """Put every robot and cube back at its start and stop all motion (pedestals stay where they were moved);
+        clears :meth:`warnings`.
 
         ``seed`` reseeds :attr:`rng`; ``magbot_poses`` ``(n_magbots, 7)`` overrides the scene's start poses;
         ``randomize`` draws them instead from the reachable workspace with :attr:`rng` (modes as configured);
-        ``free_movers`` ``(n_free, 3)`` overrides the free movers' (x, y, gamma) starts.
+        ``free_movers`` ``(n_free, 3)`` overrides the free movers' (x, y, gamma) starts. Everything is checked
+        before anything changes: a refused reset (``ValueError``) leaves the state, the set-points, the commands
+        and :attr:`rng` as they were.
         """
-        if seed is not None:
-            self.rng = np.random.default_rng(seed)
+        rng = np.random.default_rng(seed) if seed is not None else self.rng
+        drawn_from = rng.bit_generator.state
+        try:
+            poses, movers, qpos = self._start_state(rng, magbot_poses, randomize, free_movers)
+        except ValueError:
+            rng.bit_generator.state = drawn_from  # a refusal draws nothing
+            raise
+        self.rng = rng
         modes = [m.single_track for m in self.scene.magbots]
-        if randomize:
-            poses = (
-                np.stack(
-                    [sample_reachable_poses(self.rng, 1, self.scene.layout, mode, self.scene.z_m)[0] for mode in modes]
-                )
-                if modes
-                else np.zeros((0, 7))
-            )
-        elif magbot_poses is not None:
-            poses = require_finite(np.atleast_2d(magbot_poses), "magbot_poses", POSE_FIELDS)
-            if len(poses) != len(modes):
-                raise ValueError(f"magbot_poses must hold {len(modes)} poses, got {len(poses)}")
-        else:
-            poses = np.array([m.pose for m in self.scene.magbots], dtype=float).reshape(-1, 7)
-        for b, (pose, mode) in enumerate(zip(poses, modes)):
-            flags = int(check_workspace(pose, mode, self.scene.layout, self.scene.z_m))
-            if flags:
-                raise ValueError(f"start pose of MagBot {b} {pose.tolist()} breaks {describe_limits(flags)}")
-        movers = self.scene.initial_movers()
-        if free_movers is not None:
-            free = require_finite(np.atleast_2d(free_movers), "free_movers", MOVER_FIELDS)
-            if free.shape != (len(self.scene.free_movers), 3):
-                raise ValueError(f"free_movers must have shape ({len(self.scene.free_movers)}, 3), got {free.shape}")
-            movers[3 * len(self.scene.magbots) :] = free
         mujoco.mj_resetData(self.model, self.data)
-        if len(poses):
-            movers[: 3 * len(poses)] = inverse_kinematics(poses, self.scene.z_m, np.array(modes)).reshape(-1, 3)
-        qpos = self.data.qpos
-        qpos[self._index.mover_qpos[:, 0]] = movers[:, 0]
-        qpos[self._index.mover_qpos[:, 1]] = movers[:, 1]
-        qpos[self._index.mover_qpos[:, 2]] = self.scene.z_m
-        qpos[self._index.mover_qpos[:, 5]] = movers[:, 2]
-        for b, (pose, mode) in enumerate(zip(poses, modes)):
-            for name, values in magbot_joint_positions(pose, mode, self.scene.z_m).items():
-                adr, width = self._index.magbot_joints[b][name]
-                qpos[adr : adr + width] = values
-        for adr, cube in zip(self._index.cube_qpos, self.scene.cubes):
-            qpos[adr : adr + 7] = [*cube.position_m, *cube.quat]
+        self.data.qpos[:] = qpos
+        self._warning_counts[:] = 0
         # One set-point channel per mover (its own x, y, gamma); a MagBot's follow its MagBot's plan unless it
         # takes raw mover commands.
         self._mover_channels = Channels(
@@ -232,6 +225,55 @@ class Simulation:
         self._sensors[:] = 0.0
         self._measured: dict = {}  # measurements of the current state, cleared whenever it changes
         self.last_collisions = NO_COLLISIONS
+
+    def _start_state(
+        self,
+        rng: np.random.Generator,
+        magbot_poses: np.ndarray | None,
+        randomize: bool,
+        free_movers: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What :meth:`reset` puts in place, checked, changing nothing but ``rng``'s draws: MagBot poses
+        ``(n_magbots, 7)``, mover starts ``(n_movers, 3)`` and the whole ``qpos``."""
+        modes = [m.single_track for m in self.scene.magbots]
+        n_free = len(self.scene.free_movers)
+        if magbot_poses is not None and not randomize:
+            poses = require_finite(np.atleast_2d(magbot_poses), "magbot_poses", POSE_FIELDS)
+            if poses.shape != (len(modes), 7):
+                raise ValueError(f"magbot_poses must have shape ({len(modes)}, 7), got {poses.shape}")
+        movers = self.scene.initial_movers()
+        if free_movers is not None:
+            free = require_finite(np.atleast_2d(free_movers), "free_movers", MOVER_FIELDS)
+            if free.shape != (n_free, 3):
+                raise ValueError(f"free_movers must have shape ({n_free}, 3), got {free.shape}")
+            movers[3 * len(modes) :] = free
+        if randomize:
+            layout, z_m = self.scene.layout, self.scene.z_m
+            poses = (
+                np.stack([sample_reachable_poses(rng, 1, layout, mode, z_m)[0] for mode in modes]) if modes else None
+            )
+        elif magbot_poses is None:
+            poses = np.array([m.pose for m in self.scene.magbots], dtype=float)
+        poses = poses.reshape(-1, 7) if poses is not None else np.zeros((0, 7))
+        for b, (pose, mode) in enumerate(zip(poses, modes)):
+            flags = int(check_workspace(pose, mode, self.scene.layout, self.scene.z_m))
+            if flags:
+                raise ValueError(f"start pose of MagBot {b} {pose.tolist()} breaks {describe_limits(flags)}")
+        if len(poses):
+            movers[: 3 * len(poses)] = inverse_kinematics(poses, self.scene.z_m, np.array(modes)).reshape(-1, 3)
+        require_mover_starts(self.scene.layout, movers)
+        qpos = self.model.qpos0.copy()  # what mj_resetData starts from
+        qpos[self._index.mover_qpos[:, 0]] = movers[:, 0]
+        qpos[self._index.mover_qpos[:, 1]] = movers[:, 1]
+        qpos[self._index.mover_qpos[:, 2]] = self.scene.z_m
+        qpos[self._index.mover_qpos[:, 5]] = movers[:, 2]
+        for b, (pose, mode) in enumerate(zip(poses, modes)):
+            for name, values in magbot_joint_positions(pose, mode, self.scene.z_m).items():
+                adr, width = self._index.magbot_joints[b][name]
+                qpos[adr : adr + width] = values
+        for adr, cube in zip(self._index.cube_qpos, self.scene.cubes):
+            qpos[adr : adr + 7] = [*cube.position_m, *require_quaternion(cube.quat)]
+        return poses, movers, qpos
 
     def _hold_controls(self) -> None:
         act = self._index.mover_actuator
@@ -329,12 +371,16 @@ class Simulation:
         ).reshape(self.steps_per_period, -1)
 
     def step(self, n_periods: int = 1) -> Collisions:
-        """Advance ``n_periods`` control periods; returns (and keeps in :attr:`last_collisions`) what collided."""
+        """Advance ``n_periods`` control periods; returns (and keeps in :attr:`last_collisions`) what collided.
+
+        Bad physics is counted in :meth:`warnings`, never reset away; a period that ends in a non-finite state
+        halts at its last finite one."""
         if isinstance(n_periods, bool) or not isinstance(n_periods, (int, np.integer)) or n_periods < 0:
             raise ValueError(f"n_periods must be a non-negative integer, got {n_periods!r}")
         seen = NO_COLLISIONS
         for _ in range(n_periods):
             self._fill_controls(self._plan())
+            self._collect_warnings()  # from calls between periods (mj_forward): the rollout clears data.warning
             mujoco.mj_getState(self.model, self.data, self._state, _STATE_SPEC)
             self._rollout.rollout(
                 [self.model],
@@ -348,6 +394,11 @@ class Simulation:
                 state=self._states,
                 sensordata=self._sensors,
             )
+            self._collect_warnings()
+            data = self.data
+            if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all() and np.isfinite(data.qacc).all()):
+                self._warning_counts[-1] += 1  # "non_finite_state"
+                self._halt_at_last_finite_state()
             found = self._collisions()
             seen = seen.union(found) if found else seen
         self.data.ctrl[:] = self._ctrl[0, -1]
@@ -355,6 +406,19 @@ class Simulation:
         self._measured.clear()
         self.last_collisions = seen
         return seen
+
+    def _halt_at_last_finite_state(self) -> None:
+        """Put the period's last finite recorded state (its start included) back, so that measurements stay
+        finite: the physics halts there, as the rollout halts at a warning, and stays reported in
+        :meth:`warnings`. Where even the start was not finite (a state broken from outside), nothing changes."""
+        rows = np.concatenate([self._state[None], self._states[0]])
+        finite = np.flatnonzero(np.isfinite(rows).all(axis=1))
+        if len(finite):
+            mujoco.mj_setState(self.model, self.data, rows[finite[-1]], _STATE_SPEC)
+            warmstart = self.data.qacc_warmstart  # not part of the state: a bad one would spoil every later period
+            warmstart[~np.isfinite(warmstart)] = 0.0
+            mujoco.mj_forward(self.model, self.data)
+            self._collect_warnings()
 
     def _collisions(self) -> Collisions:
         states, sensors = self._states[0], self._sensors[0]
@@ -395,49 +459,93 @@ class Simulation:
         mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, site, velocity, 0)
         return np.concatenate([velocity[3:], velocity[:3]])
 
+    def _collect_warnings(self) -> None:
+        """Add MuJoCo's warning counts to those since reset and clear them in ``data`` (counted once)."""
+        numbers = self._warning_numbers
+        if numbers.any():
+            self._warning_counts[:-1] += numbers
+            numbers[:] = 0
+
     def warnings(self) -> dict[str, int]:
-        """MuJoCo warnings raised since reset, by name (empty when the physics is healthy)."""
-        return {
-            mujoco.mjtWarning(i).name: int(self.data.warning[i].number)
-            for i in range(len(self.data.warning))
-            if self.data.warning[i].number
-        }
+        """Warnings since the last reset, by name (:data:`WARNING_NAMES`; empty when the physics is healthy): how
+        often MuJoCo raised each (``mjWARN_BADQACC``, ...), and ``non_finite_state``: control periods that ended
+        with NaN or inf in the state. With MuJoCo's automatic reset disabled a bad state stays bad (and keeps
+        warning) until :meth:`reset`."""
+        self._collect_warnings()
+        counts = self._warning_counts
+        if not counts.any():
+            return {}
+        return {name: int(count) for name, count in zip(WARNING_NAMES, counts) if count}
 
     # ------------------------------------------------------------------ scene objects
+    def _require_index(self, value: int, count: int, what: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 0 <= value < count:
+            raise ValueError(f"{what} must be an index in [0, {count}) of this scene's {count} {what}s, got {value!r}")
+        return int(value)
+
     def cube_pose(self, cube: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Position (3,) in m and orientation quaternion (4,) (w, x, y, z) of a cube."""
-        adr = self._index.cube_qpos[cube]
+        adr = self._index.cube_qpos[self._require_index(cube, len(self.scene.cubes), "cube")]
         return self.data.qpos[adr : adr + 3].copy(), self.data.qpos[adr + 3 : adr + 7].copy()
 
+    def cubes_off_layout(self) -> list[int]:
+        """Indices of the cubes that have left the layout: knocked off the tiles or fallen through them
+        (:func:`~magbot_rl.model.scene.objects_on_layout`; NaN positions count as off)."""
+        if not self._index.cube_qpos:
+            return []
+        positions = self.data.qpos[np.add.outer(self._index.cube_qpos, np.arange(3))]
+        return np.flatnonzero(~objects_on_layout(self.scene.layout, positions, CUBE_HALF_SIZE_M)).tolist()
+
     def place_cube(self, position_m: np.ndarray, quat: np.ndarray = (1.0, 0.0, 0.0, 0.0), cube: int = 0) -> None:
-        """Put a cube at rest at a position (m) and orientation (w, x, y, z)."""
-        position = require_finite(np.asarray(position_m, dtype=float), "position_m", ("x", "y", "z"))
-        quat = np.asarray(quat, dtype=float)
-        if quat.shape != (4,) or not np.isfinite(quat).all() or np.linalg.norm(quat) == 0:
-            raise ValueError(f"quat must be a finite non-zero (w, x, y, z) quaternion, got {quat.tolist()}")
-        adr, dof = self._index.cube_qpos[cube], self.model.jnt_dofadr[self.model.joint(f"cube{cube}/cube").id]
-        self.data.qpos[adr : adr + 7] = [*position, *(quat / np.linalg.norm(quat))]
-        self.data.qvel[dof : dof + 6] = 0.0
+        """Put a cube at rest at a position (m) and orientation (w, x, y, z).
+
+        ``ValueError``, changing nothing, for a cube the scene lacks, a position off the layout
+        (:func:`~magbot_rl.model.scene.layout_bounds`) and a non-finite or zero quaternion."""
+        self._set_cube(*self._checked_cube_pose(position_m, quat, cube))
         mujoco.mj_forward(self.model, self.data)
         self._measured.clear()
+
+    def _checked_cube_pose(self, position_m: np.ndarray, quat: np.ndarray, cube: int) -> tuple[int, np.ndarray]:
+        cube = self._require_index(cube, len(self.scene.cubes), "cube")
+        position = require_on_layout(self.scene.layout, position_m, "position_m")
+        return cube, np.concatenate([position, require_quaternion(quat)])
+
+    def _set_cube(self, cube: int, pose: np.ndarray) -> None:
+        adr, dof = self._index.cube_qpos[cube], self.model.jnt_dofadr[self.model.joint(f"cube{cube}/cube").id]
+        self.data.qpos[adr : adr + 7] = pose
+        self.data.qvel[dof : dof + 6] = 0.0
 
     def grip_cube(self, cube: int = 0, magbot: int = 0) -> None:
         """Start with a cube held: put it between the pads of a MagBot at rest, pads pressed onto its faces.
 
         The cube takes the gripper's orientation; the pads' springs take up the difference between the commanded
-        opening and the cube's 16 mm (up to their travel), so the grip holds from the first step.
+        opening and the cube's 16 mm (up to their travel), so the grip holds from the first step. ``ValueError``,
+        changing nothing, for a cube or MagBot the scene lacks and a gripper off the layout.
         """
+        magbot = self._require_index(magbot, len(self.magbots), "magbot")
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, self.magbots[magbot].gripper_rotation().ravel())
+        # The pads ride below the gripper site, which stays where it is.
+        cube, pose = self._checked_cube_pose(self.data.site_xpos[self._index.gripper_site[magbot]], quat, cube)
         squeeze = max(0.5 * (2 * CUBE_HALF_M - self.magbots[magbot].gripper_target()[6]), 0.0)
-        for side in ("left", "right"):  # the pads ride below the gripper site, which stays where it is
+        for side in ("left", "right"):
             travel = self.model.joint(f"magbot{magbot}/pad_{side}").range[1]  # no further than their stops
             self.data.qpos[self._index.magbot_joints[magbot][f"pad_{side}"][0]] = min(squeeze, travel)
-        self.place_cube(self.data.site_xpos[self._index.gripper_site[magbot]].copy(), quat, cube)
+        self._set_cube(cube, pose)
+        mujoco.mj_forward(self.model, self.data)
+        self._measured.clear()
 
     def move_pedestal(self, centre_xy_m: np.ndarray, pedestal: int = 0) -> None:
-        """Move a pedestal's footprint centre (m); its size and height stay as built."""
+        """Move a pedestal's footprint centre (m); its size and height stay as built.
+
+        ``ValueError``, changing nothing, for a pedestal the scene lacks and a centre that is not finite or puts
+        the footprint off the layout (:func:`~magbot_rl.model.scene.layout_bounds`)."""
+        pedestal = self._require_index(pedestal, len(self.scene.pedestals), "pedestal")
         centre = require_finite(np.asarray(centre_xy_m, dtype=float), "centre_xy_m", ("x", "y"))
+        if centre.shape != (2,):
+            raise ValueError(f"centre_xy_m must be one (x, y) centre in m, shape (2,), got shape {centre.shape}")
+        half_size = self.scene.pedestals[pedestal].half_size_m
+        require_on_layout(self.scene.layout, (*centre, 0.0), "centre_xy_m (at z 0)", half_size)
         self.model.body(f"pedestal{pedestal}/pedestal").pos[:2] = centre
         self._obstacles[pedestal, :2] = centre  # in place: the safety checks hold this array
         mujoco.mj_forward(self.model, self.data)
