@@ -371,6 +371,18 @@ def _callbacks(config: TrainConfig, run_dir: Path, eval_env, stop: StopRequest, 
 RESUMABLE_PARTS = {"replay_buffer": persistence.REPLAY_BUFFER_FILE, "normalisation": persistence.NORMALISATION_FILE}
 
 
+def read_run_config(run_dir: Path) -> dict:
+    """The mapping in a run folder's ``config.yaml``, read as plain data (``safe_load``); ConfigError otherwise."""
+    path = Path(run_dir) / "config.yaml"
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as error:
+        raise ConfigError(f"{path} is not a readable YAML config ({type(error).__name__}: {error})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path} must hold a mapping of config keys, got {type(data).__name__}")
+    return data
+
+
 def resolve_resume(path: Path) -> tuple[Path, Path | None]:
     """The run folder of ``--resume PATH`` and the checkpoint it names (None: a run folder, take its newest whole
     checkpoint; see :func:`choose_checkpoint`)."""
@@ -474,23 +486,29 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
 
     torch.set_num_threads(config.torch_threads)
     steps, unit = 0, None
+    print(f"run folder: {run_dir}", flush=True)
     if resuming:
         for leftover in persistence.remove_temporaries(run_dir / "checkpoints") + persistence.remove_temporaries(run_dir):
             print(f"removed {leftover} (left by an interrupted save)", file=sys.stderr)
         needed = [p for p, on in (("replay_buffer", config.algorithm.name in OFF_POLICY),
                                   ("normalisation", config.env.normalize_observation or config.env.normalize_reward))
                   if on]  # fmt: skip
-        steps, unit, manifest = choose_checkpoint(run_dir, named, needed, resume_without)
-        positions = unit / persistence.POSITIONS_FILE
-        _rewind_monitors(run_dir, json.loads(positions.read_text()) if positions.is_file() else {})
-        _set_aside_newer(run_dir, steps)
+        if named is None and not checkpoints(run_dir):  # killed before its first checkpoint: nothing to keep
+            print("resuming from step 0: the run has no checkpoint yet, so it trains again from the start", flush=True)
+            _rewind_monitors(run_dir, dict.fromkeys(monitor_positions(run_dir), 0))
+            (run_dir / "eval" / "evaluations.npz").unlink(missing_ok=True)
+            resuming = False
+        else:
+            steps, unit, manifest = choose_checkpoint(run_dir, named, needed, resume_without)
+            positions = unit / persistence.POSITIONS_FILE
+            _rewind_monitors(run_dir, json.loads(positions.read_text()) if positions.is_file() else {})
+            _set_aside_newer(run_dir, steps)
     try:
         persistence.write_atomic(run_dir / "config.yaml", yaml.safe_dump(config.to_dict(), sort_keys=False).encode())
         with open(run_dir / "command.txt", "a") as log:
             log.write((command or " ".join(shlex.quote(a) for a in sys.argv)) + "\n")
     except OSError as error:
         raise RunError(f"cannot write in the run folder {str(run_dir)!r}: {error.strerror or error}") from None
-    print(f"run folder: {run_dir}", flush=True)
     seed = config.seed + steps  # a resumed run draws new episodes, reproducibly
     venv = build_vec_env(config, seed, run_dir / "monitor", append=resuming)
     eval_env = build_vec_env(config, seed + 10_000, run_dir / "eval", 1, resuming) if config.eval.every_steps else None
@@ -514,36 +532,33 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
               f", {buffered} transitions in the replay buffer") + ")", flush=True)  # fmt: skip
     remaining = max(config.total_timesteps - model.num_timesteps, 0)
     started = time.perf_counter()
-    with StopRequest() as stop:
-        callbacks = _callbacks(config, run_dir, eval_env, stop, steps)
-        try:
-            model.learn(
-                remaining, callback=callbacks, tb_log_name=config.algorithm.name, reset_num_timesteps=unit is None,
-                progress_bar=progress_bar,
-            )  # fmt: skip
-        except TrainingInterrupted:
-            checkpoint = callbacks.callbacks[0]
-            model.num_timesteps = checkpoint.consistent_steps  # an on-policy rollout in progress is not kept
-            path = save_checkpoint(model, run_dir, checkpoint.positions)
-            print(f"interrupted at step {model.num_timesteps}: saved {path}")
-            print(f"resume with: python train.py --resume {run_dir}")
-            _close(venv, eval_env)
-            return run_dir, False
-        except KeyboardInterrupt:
-            found = checkpoints(run_dir)
-            print(f"\nstopped at once: the newest complete checkpoint is {found[-1][1] if found else 'none'}"
-                  + (f"; resume with: python train.py --resume {run_dir}" if found else ""))  # fmt: skip
-            _close(venv, eval_env)
-            return run_dir, False
-        except RunError:
-            _close(venv, eval_env)
-            raise
-    write_model_unit(model, run_dir, "final", {"kind": "final"})
-    if not checkpoints(run_dir) or checkpoints(run_dir)[-1][0] != model.num_timesteps:  # not saved at this step yet
-        save_checkpoint(model, run_dir, monitor_positions(run_dir))
+    try:
+        with StopRequest() as stop:
+            callbacks = _callbacks(config, run_dir, eval_env, stop, steps)
+            try:
+                model.learn(
+                    remaining, callback=callbacks, tb_log_name=config.algorithm.name,
+                    reset_num_timesteps=unit is None, progress_bar=progress_bar,
+                )  # fmt: skip
+            except TrainingInterrupted:
+                checkpoint = callbacks.callbacks[0]
+                model.num_timesteps = checkpoint.consistent_steps  # an on-policy rollout in progress is not kept
+                path = save_checkpoint(model, run_dir, checkpoint.positions)
+                print(f"interrupted at step {model.num_timesteps}: saved {path}")
+                print(f"resume with: python train.py --resume {run_dir}")
+                return run_dir, False
+        write_model_unit(model, run_dir, "final", {"kind": "final"})
+        if not checkpoints(run_dir) or checkpoints(run_dir)[-1][0] != model.num_timesteps:  # not saved at this step
+            save_checkpoint(model, run_dir, monitor_positions(run_dir))
+    except KeyboardInterrupt:  # a second Ctrl-C, possibly inside a save: that save leaves no trace
+        found = checkpoints(run_dir)
+        print(f"\nstopped at once: the newest complete checkpoint is {found[-1][1] if found else 'none'}"
+              + (f"; resume with: python train.py --resume {run_dir}" if found else ""))  # fmt: skip
+        return run_dir, False
+    finally:
+        _close(venv, eval_env)
     elapsed = time.perf_counter() - started
     print(f"trained {model.num_timesteps} steps ({remaining} in {elapsed:.0f} s): {run_dir / 'final'}")
-    _close(venv, eval_env)
     return run_dir, True
 
 
@@ -616,7 +631,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.config is not None:
                 raise ConfigError("give either a config or --resume (a resumed run keeps its own config.yaml)")
             run_dir, _ = resolve_resume(Path(args.resume))
-            saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+            saved = read_run_config(run_dir)
             for override in overrides:
                 saved = apply_override(saved, override)
             config = config_from_dict(saved)
