@@ -24,7 +24,7 @@ import yaml
 from magbot_rl import persistence
 from magbot_rl.config import ALGORITHMS, ConfigError, TrainConfig, config_from_dict
 from magbot_rl.tasks import COLLISION_KINDS, TASKS
-from magbot_rl.training import ENVS_MODULE
+from magbot_rl.training import ENVS_MODULE, read_run_config
 
 
 class EvalError(ValueError):
@@ -380,7 +380,7 @@ def evaluate_from_args(args) -> dict:
             raise EvalError("give a run folder or checkpoint to evaluate, or --policy scripted --env ID")
         checkpoint, run_dir = find_checkpoint(Path(args.checkpoint))
         if run_dir is not None:
-            config = config_from_dict(yaml.safe_load((run_dir / "config.yaml").read_text()))
+            config = config_from_dict(read_run_config(run_dir))
             env_id = args.env or config.env.id
             env_kwargs = {**config.env.kwargs, **env_kwargs}
         elif args.env is None:
