@@ -261,3 +261,17 @@ def test_config_of_a_shared_run_is_read_as_data(shared_run, tmp_path):
     result = evaluate(run_dir, tmp_path)
     assert result.returncode == 2 and not marker.exists() and "Traceback" not in result.stderr
     assert load_config(ROOT / "configs/reach_ppo.yaml").env.id == "MagBot/Reach-v0"
+
+
+def test_eval_checks_its_output_paths_before_any_episode(tmp_path):
+    a_file = tmp_path / "taken"
+    a_file.write_text("")
+    # 100,000 episodes would take hours: the refusal has to come first.
+    command = [sys.executable, str(ROOT / "eval.py"), "--policy", "scripted", "--env", "MagBot/Reach-v0",
+               "--episodes", "100000", "--json", str(a_file / "metrics.json")]  # fmt: skip
+    result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and "--json" in result.stderr and "cannot create its folder" in result.stderr
+    nested = tmp_path / "new" / "folder" / "metrics.json"  # a folder that does not exist yet is made
+    command[-3:] = ["1", "--json", str(nested)]
+    assert subprocess.run(command, cwd=ROOT, capture_output=True, timeout=120).returncode == 0
+    assert json.loads(nested.read_text())["episodes"] == 1
