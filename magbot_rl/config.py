@@ -17,14 +17,19 @@ dotted path, e.g. ``algorithm.kwargs.learning_rate``) and what is allowed there.
     device: cpu
     torch_threads: 1
 
-Frequencies are in environment steps (summed over the vectorised envs).
+Frequencies are in environment steps (summed over the vectorised envs). Ranges are declared once, in the tables
+below (algorithm arguments, policy and HER options, counts) and in the task configs' fields (env.kwargs, see
+:func:`magbot_rl.tasks.base.check_option`, the check every env constructor makes); :func:`check_env_options` checks the
+env's own options for the config and the env alike.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import inspect
 import math
+import re
 import types
 import typing
 from dataclasses import dataclass, field
@@ -32,6 +37,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
+from magbot_rl.tasks.base import OptionError, Rule, check_option, is_finite, is_number
 
 ALGORITHMS = ("PPO", "SAC", "TD3", "TQC")
 OFF_POLICY = ("SAC", "TD3", "TQC")
@@ -61,16 +68,72 @@ MANAGED_KWARGS = ("policy", "env", "policy_kwargs", "replay_buffer_class", "repl
                   "device", "tensorboard_log", "verbose", "action_noise", "_init_setup_model")  # fmt: skip
 
 
-# The env's own options (besides the task's), with the YAML types allowed for them.
+# The env's own options (besides the task's), with the types allowed for them (YAML's, and the env's defaults).
 ENV_OPTIONS: dict[str, tuple[type, ...]] = {
     "action_mode": (str,),
-    "axes": (list,),
+    "axes": (list, tuple, type(None)),
     "render_mode": (str, type(None)),
     "width": (int,),
     "height": (int,),
     "motion_limits": (dict, type(None)),
     "yaw_torque_nm": (float, int, type(None)),
 }
+RENDER_MODES = ("human", "rgb_array")  # the env's metadata["render_modes"]
+MAX_IMAGE_SIZE = 8192  # pixels: the largest rendered width or height (far above any video; a typo's guard)
+
+POSITIVE = Rule(low=0.0, low_open=True)
+NON_NEGATIVE = Rule(low=0.0)
+AT_LEAST_ONE = Rule(low=1)
+UNIT = Rule(low=0.0, high=1.0)  # [0, 1]
+UNIT_OPEN_LOW = Rule(low=0.0, low_open=True, high=1.0)  # (0, 1]
+IMAGE_SIZE = Rule(low=1, high=MAX_IMAGE_SIZE)
+ENV_OPTION_RULES: dict[str, Rule] = {"width": IMAGE_SIZE, "height": IMAGE_SIZE, "yaw_torque_nm": POSITIVE}
+# Ranges of the algorithms' constructor arguments that a config may set (numbers; None where SB3's default is None
+# passes untouched). SB3 takes learning-rate schedules too, which YAML cannot write.
+ALGORITHM_RULES: dict[str, Rule] = {
+    "learning_rate": POSITIVE,
+    "gamma": UNIT_OPEN_LOW,
+    "tau": UNIT_OPEN_LOW,
+    "gae_lambda": UNIT,
+    "clip_range": POSITIVE,
+    "clip_range_vf": POSITIVE,
+    "ent_coef": Rule(low=0.0, also=("auto",)),  # SAC, TQC: also "auto_<initial value>" (_argument_problem)
+    "target_entropy": Rule(also=("auto",)),
+    "vf_coef": NON_NEGATIVE,
+    "max_grad_norm": POSITIVE,
+    "target_kl": POSITIVE,
+    "batch_size": AT_LEAST_ONE,
+    "buffer_size": AT_LEAST_ONE,
+    "n_steps": AT_LEAST_ONE,
+    "n_epochs": AT_LEAST_ONE,
+    "learning_starts": Rule(low=0),
+    "train_freq": AT_LEAST_ONE,  # or [n, "step" | "episode"]
+    "gradient_steps": Rule(low=1, also=(-1,)),  # -1: as many as env steps were collected
+    "target_update_interval": AT_LEAST_ONE,
+    "policy_delay": AT_LEAST_ONE,
+    "target_policy_noise": NON_NEGATIVE,
+    "target_noise_clip": NON_NEGATIVE,
+    "top_quantiles_to_drop_per_net": NON_NEGATIVE,
+    "sde_sample_freq": Rule(low=-1),  # -1: only at the start of each rollout
+    "stats_window_size": AT_LEAST_ONE,
+}
+TRAIN_FREQ_UNITS = ("step", "episode")
+POLICY_RULES: dict[str, Rule] = {"log_std_init": Rule(), "n_critics": AT_LEAST_ONE, "n_quantiles": AT_LEAST_ONE}
+NET_ARCH_KEYS = {"PPO": ("pi", "vf"), "SAC": ("pi", "qf"), "TD3": ("pi", "qf"), "TQC": ("pi", "qf")}
+HER_RULES: dict[str, Rule] = {"n_sampled_goal": Rule(low=0)}
+# Ranges of the TrainConfig values by dotted key (their types come from the dataclasses).
+VALUE_RULES: dict[str, Rule] = {
+    "env.n_envs": AT_LEAST_ONE,
+    "total_timesteps": AT_LEAST_ONE,
+    "eval.every_steps": Rule(low=0),
+    "eval.episodes": AT_LEAST_ONE,
+    "checkpoint_every_steps": Rule(low=0),
+    "seed": Rule(low=0, high=2**32 - 1),  # what NumPy's and torch's seeding take
+    "torch_threads": AT_LEAST_ONE,
+    "algorithm.action_noise_std": NON_NEGATIVE,
+}
+DEVICES = ("cpu", "cuda", "cuda:N", "mps", "auto")
+DEVICE_PATTERN = re.compile(r"cpu|cuda(:\d+)?|mps|auto")
 
 
 class ConfigError(ValueError):
@@ -112,19 +175,31 @@ class TrainConfig:
     total_timesteps: int = 30_000  # env steps to train for (in all, across resumes)
     eval: EvalSection = field(default_factory=EvalSection)
     checkpoint_every_steps: int = 10_000  # save model, replay buffer and normalisation (0: only at the end)
-    seed: int = 0
-    device: str = "cpu"  # torch device: "cpu", "cuda", "auto"
+    seed: int = 0  # 0 to 2**32 - 1
+    device: str = "cpu"  # torch device: "cpu", "cuda", "cuda:N", "mps" or "auto" (CUDA if available, else CPU)
     torch_threads: int = 1  # CPU threads for torch; small MLPs gain nothing from more, parallel runs lose
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
 
+def _type_problem(value: Any, allowed: tuple[type, ...]) -> str | None:
+    """What is wrong with the type of ``value`` (None if nothing): a bool is no int, a string no bool."""
+    if isinstance(value, allowed) and not (isinstance(value, bool) and bool not in allowed):
+        return None
+    names = " or ".join(t.__name__ for t in allowed)
+    return f"expected {names}{' (true or false)' if bool in allowed else ''}, got {type(value).__name__} {value!r}"
+
+
 def _check_type(path: str, value: Any, allowed: tuple[type, ...]) -> None:
-    ok = isinstance(value, allowed) and not (isinstance(value, bool) and bool not in allowed)
-    if not ok:
-        names = " or ".join(t.__name__ for t in allowed)
-        raise ConfigError(f"config key '{path}': expected {names}, got {type(value).__name__} {value!r}")
+    problem = _type_problem(value, allowed)
+    if problem:
+        raise ConfigError(f"config key '{path}': {problem}")
+
+
+def _check_rule(path: str, value: Any, rule: Rule) -> None:
+    if not rule.allows(value):
+        raise ConfigError(f"config key '{path}': must be {rule.describe()}, got {value!r}")
 
 
 def _hint_types(hint: Any) -> tuple[type, ...]:
@@ -186,22 +261,69 @@ def load_config(path: str | Path | None, overrides: list[str] = ()) -> TrainConf
     name = "default"
     if path is not None:
         path = Path(path)
-        if not path.is_file() and str(path) in packaged_configs():
+        if not path.exists() and str(path) in packaged_configs():
             path = CONFIGS / f"{path}.yaml"
-        if not path.is_file():
-            raise ConfigError(f"config file {str(path)!r} does not exist; packaged configs: {packaged_configs()}")
-        try:
-            data = yaml.safe_load(path.read_text()) or {}
-        except yaml.YAMLError as error:
-            raise ConfigError(f"config file {str(path)!r} is not valid YAML: {error}") from None
+        data = _read_config_file(path)
         name = path.stem
     for override in overrides:
         data = apply_override(data, override)
-    return config_from_dict(data, name)
+    config = config_from_dict(data, name)
+    check_device(config.device)  # here, not in config_from_dict: eval.py reads GPU runs' configs on CPU machines
+    return config
+
+
+def _read_config_file(path: Path) -> dict:
+    """The mapping in a YAML config file; ConfigError if it is missing, unreadable, not UTF-8, not YAML or not a
+    mapping."""
+    where = f"config file {str(path)!r}"
+    if not path.exists():
+        raise ConfigError(f"{where} does not exist; packaged configs: {packaged_configs()}")
+    if not path.is_file():
+        raise ConfigError(f"{where} is not a file (a directory?); give a YAML file or a packaged config's name")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"{where} is not UTF-8 text: {error}") from None
+    except OSError as error:
+        raise ConfigError(f"{where} cannot be read: {error.strerror or error}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{where} is not valid YAML: {error}") from None
+    if data is None:  # an empty file: the defaults
+        return {}
+    if not isinstance(data, dict):
+        keys = [f.name for f in dataclasses.fields(TrainConfig)]
+        got = f"{type(data).__name__} {data!r}"[:200]
+        raise ConfigError(f"{where}: the top level must be a mapping of config keys {keys}, got {got}")
+    return data
+
+
+def check_device(device: str) -> None:
+    """ConfigError if ``device`` names a CUDA or MPS device that this machine's torch does not have (SB3 would train
+    on the CPU instead, silently). Imports torch only for those."""
+    if not device.startswith(("cuda", "mps")):
+        return
+    import torch
+
+    if device == "mps":
+        if not torch.backends.mps.is_available():
+            raise ConfigError("config key 'device': 'mps' is not available here (torch.backends.mps.is_available() "
+                              "is False); use 'cpu' or 'auto'")  # fmt: skip
+        return
+    if not torch.cuda.is_available():
+        raise ConfigError(f"config key 'device': {device!r} is not available here (torch.cuda.is_available() is False:"
+                          " no GPU, or a CPU-only torch); use 'cpu' or 'auto'")  # fmt: skip
+    index = int(device.partition(":")[2] or 0)
+    if index >= torch.cuda.device_count():
+        raise ConfigError(f"config key 'device': {device!r} is not available here: {torch.cuda.device_count()} CUDA "
+                          f"device(s), cuda:0 to cuda:{torch.cuda.device_count() - 1}")  # fmt: skip
 
 
 def apply_override(data: dict, override: str) -> dict:
     """``data`` with one ``dotted.key=value`` set; the value is parsed as YAML (``3``, ``0.1``, ``[64, 64]``)."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"override {override!r}: the config is a {type(data).__name__}, not a mapping of config keys")
     key, sep, text = override.partition("=")
     if not sep or not key:
         raise ConfigError(f"override {override!r} must look like key=value, e.g. total_timesteps=1000")
@@ -223,7 +345,7 @@ def apply_override(data: dict, override: str) -> dict:
 
 
 def _check_values(c: TrainConfig) -> None:
-    """Checks beyond types: known env id and options, algorithm arguments, positive counts."""
+    """Checks beyond types: known env id and options, algorithm arguments, the ranges of VALUE_RULES."""
     from magbot_rl.tasks import TASKS
 
     ids = sorted(task.name for task in TASKS)  # each task's env id (registered by the envs package)
@@ -233,20 +355,20 @@ def _check_values(c: TrainConfig) -> None:
     _check_env_kwargs(c.env.kwargs, task)
     _choice("env.vec_env", c.env.vec_env, VEC_ENVS)
     _choice("algorithm.name", c.algorithm.name, ALGORITHMS)
-    for path, value, low in (("env.n_envs", c.env.n_envs, 1), ("total_timesteps", c.total_timesteps, 1),
-                             ("eval.every_steps", c.eval.every_steps, 0), ("eval.episodes", c.eval.episodes, 1),
-                             ("checkpoint_every_steps", c.checkpoint_every_steps, 0),
-                             ("torch_threads", c.torch_threads, 1)):  # fmt: skip
-        if value < low:
-            raise ConfigError(f"config key '{path}': must be at least {low}, got {value}")
-    _check_algorithm_kwargs(c.algorithm)
-    for key, value in c.algorithm.policy_kwargs.items():
-        where = f"algorithm.policy_kwargs.{key}"
-        if key not in POLICY_KWARGS:
-            raise ConfigError(f"unknown config key '{where}'; allowed: {sorted(POLICY_KWARGS)}")
-        _check_type(where, value, POLICY_KWARGS[key])
-    if "activation_fn" in c.algorithm.policy_kwargs:
-        _choice("algorithm.policy_kwargs.activation_fn", c.algorithm.policy_kwargs["activation_fn"], ACTIVATIONS)
+    for path, rule in VALUE_RULES.items():
+        value = functools.reduce(getattr, path.split("."), c)
+        if value is not None:
+            _check_rule(path, value, rule)
+    if not DEVICE_PATTERN.fullmatch(c.device):
+        raise ConfigError(f"config key 'device': {c.device!r} is not allowed; allowed: {list(DEVICES)} (N a GPU index)")
+    if not c.name or c.name in (".", "..") or any(char in c.name for char in "/\\\0"):
+        raise ConfigError(f"config key 'name': {c.name!r} must be a folder name (it names runs/<name>/), no path")
+    if c.algorithm.policy is not None:  # Dict observations need the multi-input policy, Box ones the MLP
+        _choice(
+            "algorithm.policy", c.algorithm.policy, ("MultiInputPolicy",) if task.goal_conditioned else ("MlpPolicy",)
+        )
+    _check_algorithm_kwargs(c.algorithm, c.env.n_envs)
+    _check_policy_kwargs(c.algorithm)
     if c.algorithm.her is not None:
         if c.algorithm.name not in OFF_POLICY:
             raise ConfigError(f"config key 'algorithm.her': HER needs an off-policy algorithm {list(OFF_POLICY)}")
@@ -258,6 +380,8 @@ def _check_values(c: TrainConfig) -> None:
             if key not in HER_KWARGS:
                 raise ConfigError(f"unknown config key '{where}'; allowed: {sorted(HER_KWARGS)}")
             _check_type(where, value, HER_KWARGS[key])
+            if key in HER_RULES:
+                _check_rule(where, value, HER_RULES[key])
         starts = c.algorithm.kwargs.get("learning_starts", 100)
         if starts < task.max_episode_steps:  # HER samples only from finished episodes
             raise ConfigError(
@@ -266,8 +390,6 @@ def _check_values(c: TrainConfig) -> None:
             )
         _choice("algorithm.her.goal_selection_strategy", c.algorithm.her.get("goal_selection_strategy", "future"),
                 GOAL_STRATEGIES)  # fmt: skip
-    if c.algorithm.action_noise_std is not None and not c.algorithm.action_noise_std >= 0:
-        raise ConfigError(f"config key 'algorithm.action_noise_std': must be >= 0, got {c.algorithm.action_noise_std}")
 
 
 def _choice(path: str, value: Any, allowed: tuple) -> None:
@@ -276,38 +398,66 @@ def _choice(path: str, value: Any, allowed: tuple) -> None:
 
 
 def _check_env_kwargs(kwargs: dict, task: type) -> None:
+    """env.kwargs through the env's own checks: :func:`check_env_options` and the task's
+    :func:`~magbot_rl.tasks.base.check_option`, so that a config fails here exactly where the env would."""
+    task_fields = [f.name for f in dataclasses.fields(task.config_type)]
+    for key in kwargs:
+        if key not in ENV_OPTIONS and key not in task_fields:
+            raise ConfigError(
+                f"unknown config key 'env.kwargs.{key}'; allowed: {sorted(ENV_OPTIONS) + sorted(task_fields)}"
+            )
+    try:
+        for key, value in kwargs.items():
+            if key in task_fields:
+                check_option(task.config_type, key, value)
+        check_env_options({k: v for k, v in kwargs.items() if k in ENV_OPTIONS})
+    except OptionError as error:
+        raise ConfigError(f"config key 'env.kwargs.{error.option}': {error.reason}") from None
+
+
+def check_env_options(options: dict) -> None:
+    """Check the env's own options (keys of :data:`ENV_OPTIONS`; the task's are checked by the task): their types,
+    ``action_mode`` and ``render_mode`` by name, ``axes`` a non-empty list of distinct pose fields, ``width`` and
+    ``height`` 1 to MAX_IMAGE_SIZE pixels, ``motion_limits`` numbers for :meth:`MotionLimits.from_mapping` (and its
+    range check), ``yaw_torque_nm`` positive. None means the env's default. The env constructor and the config both
+    call this. OptionError (a ValueError) naming the option, what was given and what is allowed; TypeError for an
+    unknown option."""
     from magbot_rl.control.action_maps import ACTION_MODES
     from magbot_rl.control.planner import MotionLimits
     from magbot_rl.model.kinematics import POSE_FIELDS
 
-    task_fields = {f.name: f for f in dataclasses.fields(task.config_type)}
-    for key, value in kwargs.items():
-        where = f"env.kwargs.{key}"
-        if key in ENV_OPTIONS:
-            _check_type(where, value, ENV_OPTIONS[key])
-        elif key in task_fields:
-            default = task_fields[key].default
-            if isinstance(default, float):
-                _check_type(where, value, (float, int))
-            else:
-                _check_type(where, value, (list,) if isinstance(default, tuple) else (type(default),))
-        else:
-            raise ConfigError(f"unknown config key '{where}'; allowed: {sorted(ENV_OPTIONS) + sorted(task_fields)}")
-    limits = kwargs.get("motion_limits") or {}
+    unknown = sorted(set(options) - set(ENV_OPTIONS))
+    if unknown:
+        raise TypeError(f"no env option {unknown}; environment options: {list(ENV_OPTIONS)}")
+    for key, value in options.items():
+        problem = _type_problem(value, ENV_OPTIONS[key])
+        if problem:
+            raise OptionError(key, problem)
+        if key in ENV_OPTION_RULES and value is not None and not ENV_OPTION_RULES[key].allows(value):
+            raise OptionError(key, f"must be {ENV_OPTION_RULES[key].describe()}, got {value!r}")
+    # Worded as the env's own errors were, so that the env can call this in their place.
+    for key, allowed in (("action_mode", ACTION_MODES), ("render_mode", (None, *RENDER_MODES))):
+        if key in options and options[key] not in allowed:
+            raise OptionError(key, f"unknown {key} {options[key]!r}; allowed: {list(allowed)}")
+    axes = options.get("axes")
+    if axes is not None:
+        subset = f"choose a non-empty subset of {list(POSE_FIELDS)}, each axis at most once"
+        unknown = [axis for axis in axes if axis not in POSE_FIELDS]
+        twice = sorted({axis for i, axis in enumerate(axes) if axis in POSE_FIELDS and axis in axes[:i]})
+        if unknown or twice or not axes:
+            given = f"unknown axes {unknown}" if unknown else f"axes {twice} given twice" if twice else "no axes"
+            raise OptionError("axes", f"{given} in {list(axes)}; {subset}")
+    limits = options.get("motion_limits") or {}
+    names = [f.name for f in dataclasses.fields(MotionLimits)]
     for key, value in limits.items():
-        _choice("env.kwargs.motion_limits", key, [f.name for f in dataclasses.fields(MotionLimits)])
-        _check_type(f"env.kwargs.motion_limits.{key}", value, (float, int))
+        if key not in names:
+            raise OptionError("motion_limits", f"{key!r} is not allowed; allowed: {names}")
+        if not is_number(value):
+            raise OptionError(f"motion_limits.{key}", f"expected float or int, got {type(value).__name__} {value!r}")
     try:
         MotionLimits.from_mapping(limits)  # its own range checks
     except ValueError as error:
-        raise ConfigError(f"config key 'env.kwargs.motion_limits': {error}") from None
-    torque = kwargs.get("yaw_torque_nm")
-    if torque is not None and not (math.isfinite(torque) and torque > 0):
-        raise ConfigError(f"config key 'env.kwargs.yaw_torque_nm': must be a positive finite number, got {torque!r}")
-    if "action_mode" in kwargs:
-        _choice("env.kwargs.action_mode", kwargs["action_mode"], ACTION_MODES)
-    for axis in kwargs.get("axes", ()):
-        _choice("env.kwargs.axes", axis, POSE_FIELDS)
+        raise OptionError("motion_limits", str(error)) from None
 
 
 def algorithm_class(name: str) -> type:
@@ -321,8 +471,9 @@ def algorithm_class(name: str) -> type:
     return getattr(stable_baselines3, name)
 
 
-def _check_algorithm_kwargs(section: AlgorithmSection) -> None:
-    """Names against the constructor's signature; types against its defaults (None defaults take anything)."""
+def _check_algorithm_kwargs(section: AlgorithmSection, n_envs: int) -> None:
+    """Names against the constructor's signature; types against its defaults (None defaults take anything); ranges
+    from ALGORITHM_RULES; every number finite."""
     parameters = inspect.signature(algorithm_class(section.name).__init__).parameters
     allowed = sorted(p for p in parameters if p not in MANAGED_KWARGS and p != "self")
     for key, value in section.kwargs.items():
@@ -331,10 +482,11 @@ def _check_algorithm_kwargs(section: AlgorithmSection) -> None:
             managed = " (set by train.py)" if key in MANAGED_KWARGS else ""
             raise ConfigError(f"unknown config key '{where}'{managed}; allowed for {section.name}: {allowed}")
         default = parameters[key].default
+        accepted: tuple[type, ...] | None = None
         if default is None or default is inspect.Parameter.empty:
-            continue
-        if isinstance(default, bool):
-            accepted: tuple[type, ...] = (bool,)
+            pass
+        elif isinstance(default, bool):
+            accepted = (bool,)
         elif isinstance(default, int):
             accepted = (int, list) if key == "train_freq" else (int,)  # train_freq: n or [n, "step" | "episode"]
         elif isinstance(default, float):
@@ -343,6 +495,76 @@ def _check_algorithm_kwargs(section: AlgorithmSection) -> None:
             accepted = (str, float, int)
         elif isinstance(default, tuple | list):
             accepted = (list, int)
-        else:
-            continue
-        _check_type(where, value, accepted)
+        if accepted is not None:
+            _check_type(where, value, accepted)
+        problem = _argument_problem(key, value)
+        if problem:
+            raise ConfigError(f"config key '{where}': {problem}")
+    kwargs = section.kwargs
+    if section.name == "PPO" and kwargs.get("normalize_advantage", True):  # SB3 asserts these deep inside
+        rollout = kwargs.get("n_steps", parameters["n_steps"].default) * n_envs
+        if rollout < 2:
+            raise ConfigError(f"config key 'algorithm.kwargs.n_steps': n_steps * env.n_envs must be at least 2 to "
+                              f"normalise advantages, got {rollout}")  # fmt: skip
+        if kwargs.get("batch_size", parameters["batch_size"].default) < 2:
+            raise ConfigError(f"config key 'algorithm.kwargs.batch_size': must be at least 2 to normalise advantages "
+                              f"(normalize_advantage), got {kwargs['batch_size']}")  # fmt: skip
+    if section.name == "TQC":  # dropping every quantile leaves the critic loss nothing to average
+        drop = kwargs.get("top_quantiles_to_drop_per_net", parameters["top_quantiles_to_drop_per_net"].default)
+        n_quantiles = section.policy_kwargs.get("n_quantiles", 25)  # TQCPolicy's default
+        if drop >= n_quantiles:
+            raise ConfigError(f"config key 'algorithm.kwargs.top_quantiles_to_drop_per_net': must be less than "
+                              f"algorithm.policy_kwargs.n_quantiles ({n_quantiles}), got {drop}")  # fmt: skip
+
+
+def _argument_problem(key: str, value: Any) -> str | None:
+    """What is wrong with algorithm argument ``key`` = ``value`` beyond its type (None if nothing)."""
+    if key == "train_freq" and isinstance(value, list):
+        n, unit = (value + [None, None])[:2] if len(value) == 2 else (None, None)
+        if isinstance(n, int) and not isinstance(n, bool) and n >= 1 and unit in TRAIN_FREQ_UNITS:
+            return None
+        return f"must be at least 1 or [n at least 1, one of {list(TRAIN_FREQ_UNITS)}], got {value!r}"
+    if key == "ent_coef" and isinstance(value, str) and value.startswith("auto_"):
+        try:
+            initial = float(value.removeprefix("auto_"))
+        except ValueError:
+            initial = math.nan
+        if math.isfinite(initial) and initial > 0:
+            return None
+        return f"'auto_<initial value>' needs a positive finite initial value, got {value!r}"
+    rule = ALGORITHM_RULES.get(key)
+    if rule is not None and value is not None:
+        if rule.allows(value):
+            return None
+        auto = " or 'auto_<initial value>'" if key == "ent_coef" else ""
+        return f"must be {rule.describe()}{auto}, got {value!r}"
+    numbers = value if isinstance(value, list) else [value]
+    if any(is_number(v) and not is_finite(v) for v in numbers):
+        return f"must be finite, got {value!r}"
+    return None
+
+
+def _check_policy_kwargs(section: AlgorithmSection) -> None:
+    """Names and types from POLICY_KWARGS, ranges from POLICY_RULES, net_arch layer sizes positive ints."""
+    for key, value in section.policy_kwargs.items():
+        where = f"algorithm.policy_kwargs.{key}"
+        if key not in POLICY_KWARGS:
+            raise ConfigError(f"unknown config key '{where}'; allowed: {sorted(POLICY_KWARGS)}")
+        _check_type(where, value, POLICY_KWARGS[key])
+        if key in POLICY_RULES:
+            _check_rule(where, value, POLICY_RULES[key])
+    if "activation_fn" in section.policy_kwargs:
+        _choice("algorithm.policy_kwargs.activation_fn", section.policy_kwargs["activation_fn"], ACTIVATIONS)
+    arch = section.policy_kwargs.get("net_arch", [])
+    keys = NET_ARCH_KEYS[section.name]
+    if isinstance(arch, dict):
+        for key in arch:
+            _choice("algorithm.policy_kwargs.net_arch", key, keys)
+        missing = [k for k in keys if k not in arch]
+        if section.name in OFF_POLICY and missing:  # SB3 reads both of an off-policy net_arch dict
+            raise ConfigError(f"config key 'algorithm.policy_kwargs.net_arch': {section.name} needs both {list(keys)}")
+    for key, layers in arch.items() if isinstance(arch, dict) else [("", arch)]:
+        where = "algorithm.policy_kwargs.net_arch" + (f".{key}" if key else "")
+        if not isinstance(layers, list) or not all(isinstance(n, int) and not isinstance(n, bool) and n >= 1
+                                                   for n in layers):  # fmt: skip
+            raise ConfigError(f"config key '{where}': must be a list of layer sizes, ints at least 1, got {layers!r}")

@@ -10,7 +10,10 @@ stored per step in ``info``.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+import math
+import numbers
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -50,6 +53,128 @@ class ResetOption:
         return array
 
 
+class OptionError(ValueError):
+    """An option (of a task, the env or a training config) given a value that its type or :class:`Rule` does not
+    allow. ``reason`` says what was given and what is allowed without naming the option, so that each caller names
+    it its own way (``config key 'env.kwargs.tolerance_m'``)."""
+
+    def __init__(self, option: str, reason: str, owner: str = "") -> None:
+        self.option, self.reason = option, reason
+        super().__init__(f"{owner + ' ' if owner else ''}option {option!r}: {reason}")
+
+
+@dataclass(frozen=True)
+class Rule:
+    """The values a number option allows besides being finite and of its type: the one vocabulary of range checks.
+    Task options declare theirs once, in their config field (:func:`option`); the training config keeps tables of
+    them. For a pair the bounds hold for each element."""
+
+    low: float = -math.inf  # smallest allowed value
+    high: float = math.inf  # largest allowed value
+    low_open: bool = False  # low itself is not allowed (greater than low)
+    high_open: bool = False  # high itself is not allowed (less than high)
+    choices: tuple = ()  # the only allowed values, instead of the bounds (when not empty)
+    also: tuple = ()  # values allowed besides the bounds (SB3's gradient_steps=-1, ent_coef="auto")
+    ordered: bool = False  # a (low, high) pair: the first element at most the second
+
+    def describe(self) -> str:
+        """What is allowed, in words: ``in (0, 1]``, ``at least 1``, ``one of [1, 2]``."""
+        if self.choices:
+            text = f"one of {list(self.choices)}"
+        elif self.low > -math.inf and self.high < math.inf:
+            low, high = _number_text(self.low), _number_text(self.high)
+            text = f"in {'(' if self.low_open else '['}{low}, {high}{')' if self.high_open else ']'}"
+        elif self.low > -math.inf:
+            text = f"{'greater than' if self.low_open else 'at least'} {_number_text(self.low)}"
+        elif self.high < math.inf:
+            text = f"{'less than' if self.high_open else 'at most'} {_number_text(self.high)}"
+        else:
+            text = "a finite number"
+        return text + "".join(f" or {value!r}" for value in self.also)
+
+    def allows(self, value: Any) -> bool:
+        """Whether the single (not pair) ``value`` is allowed."""
+        if any(value == other and type(value) is type(other) for other in self.also):
+            return True
+        if self.choices:
+            return value in self.choices
+        if not is_finite(value):
+            return False
+        above = value > self.low if self.low_open else value >= self.low
+        below = value < self.high if self.high_open else value <= self.high
+        return above and below
+
+
+def _number_text(value: float) -> str:
+    """``4294967295`` for whole numbers (not ``4.29497e+09``), ``0.192`` and ``3.14159`` for the others."""
+    return str(int(value)) if float(value).is_integer() else f"{value:g}"
+
+
+def is_number(value: Any) -> bool:
+    """A real number that is not a bool (YAML's true is no 1)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
+def is_finite(value: Any) -> bool:
+    """A number (:func:`is_number`) that is finite as a float: not NaN, not infinite, no int beyond a float's range."""
+    try:
+        return is_number(value) and math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
+def option(default: Any, **rule: Any) -> Any:
+    """A task config field with a default and its :class:`Rule` (``option(0.01, low=0.0, low_open=True)``); an
+    unknown rule key is a TypeError when the module is imported."""
+    return field(default=default, metadata={"rule": Rule(**rule)})
+
+
+def check_option(config_type: type, name: str, value: Any, owner: str = "") -> Any:
+    """``value`` of task option ``name`` as the config takes it: a bool; an int (not a bool); a float (ints too,
+    returned as float), finite; a tuple of floats from a list or tuple of the default's length, finite; and inside the
+    field's :class:`Rule` (``metadata["rule"]``), if it has one. OptionError (a ValueError) saying what was given and
+    what is allowed otherwise; ``owner`` (the task's name) starts its message."""
+    fields = {f.name: f for f in dataclasses.fields(config_type)}
+    if name not in fields:
+        raise TypeError(f"{owner or config_type.__name__} has no option {name!r}; task options: {sorted(fields)}")
+    default, rule = fields[name].default, fields[name].metadata.get("rule", Rule())
+    got = f"got {type(value).__name__} {value!r}"
+
+    def fail(reason: str) -> OptionError:
+        return OptionError(name, reason, owner)
+
+    if isinstance(default, bool):
+        if not isinstance(value, bool | np.bool_):
+            raise fail(f"expected bool (true or false), {got}")
+        return bool(value)
+    elif isinstance(default, int):
+        if not isinstance(value, numbers.Integral) or isinstance(value, bool | np.bool_):
+            raise fail(f"expected int, {got}")
+        value = int(value)
+    elif isinstance(default, float):
+        if not is_number(value):
+            raise fail(f"expected float or int, {got}")
+        if not is_finite(value):
+            raise fail(f"must be finite, {got}")
+        value = float(value)
+    elif isinstance(default, tuple):
+        size = len(default)
+        if not isinstance(value, list | tuple | np.ndarray) or len(value) != size or not all(map(is_number, value)):
+            raise fail(f"expected a list of {size} numbers, {got}")
+        if not all(map(is_finite, value)):
+            raise fail(f"must be finite numbers, {got}")
+        value = tuple(float(v) for v in value)
+        if not all(rule.allows(v) for v in value) or (rule.ordered and value[0] > value[-1]):
+            order = ", the first at most the second" if rule.ordered else ""
+            raise fail(f"must be {size} numbers each {rule.describe()}{order}, got {list(value)}")
+        return value
+    elif not rule.choices:  # a new kind of field: say so rather than call every value of it not a number
+        raise TypeError(f"{config_type.__name__}.{name}: check_option knows bool, int, float and tuple fields")
+    if not rule.allows(value):
+        raise fail(f"must be {rule.describe()}, {got}")
+    return value
+
+
 POSE_OPTION_DOC = "gripper pose (x, y, z, alpha, beta, gamma, f) in m/rad, inside the workspace"
 
 
@@ -85,7 +210,9 @@ class Task:
         unknown = sorted(set(options) - fields)
         if unknown:
             raise TypeError(f"{self.name} has no option {unknown}; task options: {sorted(fields)}")
-        self.config = self.config_type(**options)
+        # Types and ranges from the config's fields (check_option), the same checks as a training config's.
+        checked = {k: check_option(self.config_type, k, v, self.name) for k, v in options.items()}
+        self.config = self.config_type(**checked)
         self.goal = np.zeros(self.goal_size)
 
     def scene(self) -> SceneConfig:

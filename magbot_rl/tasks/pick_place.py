@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,7 +12,7 @@ from magbot_rl.model.constants import CUBE_HALF_M, GEOMETRY
 from magbot_rl.model.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import POSE_OPTION_DOC, ResetOption, Task, rotation_6d, up_vector
+from magbot_rl.tasks.base import POSE_OPTION_DOC, ResetOption, Task, option, rotation_6d, up_vector
 
 
 @dataclass(frozen=True)
@@ -20,11 +21,18 @@ class PickPlaceConfig:
 
     flip: bool = False  # the paper's simulation task: the cube must end with its white side up
     sparse: bool = False  # reward -1 until success, 0 then (plus the collision and workspace terms)
-    start_height_m: float = 0.160  # top of the start pedestal
-    goal_height_m: float = 0.185  # top of the goal pedestal
-    goal_offset_x_m: tuple[float, float] = (0.15, 0.22)  # range of the goal pedestal's x offset (either side)
-    tolerance_m: float = 0.015  # success radius of the cube centre
-    angle_tolerance_rad: float = 0.35  # success tolerance of the cube's up axis (flip)
+    # Pedestal tops (m) where the horizontal gripper reaches the cube: its point is at the platform height (z_p_min to
+    # z_p_max plus the flight altitude: 0.1687 to 0.2214 m) and 9 mm above the top (CUBE_HALF_M + GRIP_ABOVE_CENTRE_M);
+    # the start's is drawn up to 20 mm higher still.
+    start_height_m: float = option(0.160, low=0.160, high=0.192)  # top of the start pedestal
+    goal_height_m: float = option(0.185, low=0.160, high=0.212)  # top of the goal pedestal
+    # Range of the goal pedestal's x offset (either side), low <= high: at least MIN_PEDESTAL_GAP_M (the gripper
+    # fits between the pedestals), at most 0.22 m, which keeps the goal of a cube drawn 0.35-0.41 m (or 0.55-0.61 m)
+    # inside PEDESTAL_X_RANGE_M.
+    goal_offset_x_m: tuple[float, float] = option((0.15, 0.22), low=0.10, high=0.22, ordered=True)
+    tolerance_m: float = option(0.015, low=0.0, low_open=True)  # success radius of the cube centre
+    # Success tolerance of the cube's up axis (flip); at most pi, where its cosine stops falling.
+    angle_tolerance_rad: float = option(0.35, low=0.0, low_open=True, high=math.pi)
     w_distance: float = 1.0  # weight of rewards.distance (cube to goal, scale 0.1 m)
     w_reach: float = 0.5  # weight of rewards.distance (gripper to cube, scale 0.05 m), dense only
     w_orientation: float = 0.5  # weight of rewards.alignment (cube up axis), flip only

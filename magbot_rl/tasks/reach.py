@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,7 +13,7 @@ from magbot_rl.model.kinematics import sample_reachable_poses
 from magbot_rl.model.scene import SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import POSE_OPTION_DOC, ResetOption, Task
+from magbot_rl.tasks.base import POSE_OPTION_DOC, ResetOption, Task, option
 
 
 @dataclass(frozen=True)
@@ -21,9 +22,10 @@ class ReachConfig:
 
     orientation: bool = False  # also match the target's alpha, beta, gamma (as a 6D rotation)
     fingers: bool = False  # also match the target's finger opening
-    tolerance_m: float = 0.01  # success radius of the gripper point
-    angle_tolerance_rad: float = 0.1  # success tolerance of the orientation (when matched)
-    finger_tolerance_m: float = 0.001  # success tolerance of the finger opening (when matched)
+    # Tolerances are positive; the angle's at most pi, where the column bound 2 sin(angle / 2) stops growing.
+    tolerance_m: float = option(0.01, low=0.0, low_open=True)  # success radius of the gripper point
+    angle_tolerance_rad: float = option(0.1, low=0.0, low_open=True, high=math.pi)  # orientation (when matched)
+    finger_tolerance_m: float = option(0.001, low=0.0, low_open=True)  # finger opening (when matched)
     w_distance: float = 1.0  # weight of rewards.distance (gripper to target, scale 0.1 m)
     w_success: float = 1.0  # weight of the success indicator
     w_collision: float = 1.0  # weight of rewards.collision, per kind

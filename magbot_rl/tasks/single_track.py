@@ -12,26 +12,24 @@ from magbot_rl.model.layout import TileLayout
 from magbot_rl.model.scene import MagBotConfig, SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import ResetOption, Task
+from magbot_rl.tasks.base import ResetOption, Task, option
 
 
 @dataclass(frozen=True)
 class SingleTrackConfig:
     """MagBot/SingleTrack-v0: pass from area A to area B through a corridor while a mover comes the other way."""
 
-    corridor_tiles: int = 1  # corridor width: 1 tile (one at a time: someone waits) or 2 (pass side by side)
-    oncoming_start_s: tuple[float, float] = (0.0, 8.0)  # when the oncoming mover sets off
-    oncoming_speed_m_s: tuple[float, float] = (0.3, 0.5)
+    # Corridor width: 1 tile (one at a time: someone waits) or 2 (pass side by side).
+    corridor_tiles: int = option(1, choices=(1, 2))
+    # Ranges (low <= high) the episodes draw from, inside the reset options' (0-24 s, 0.05-2 m/s).
+    oncoming_start_s: tuple[float, float] = option((0.0, 8.0), low=0.0, high=24.0, ordered=True)  # departure (s)
+    oncoming_speed_m_s: tuple[float, float] = option((0.3, 0.5), low=0.05, high=2.0, ordered=True)  # its speed (m/s)
     w_progress: float = 1.0  # weight of rewards.progress (platform x along the corridor, scale 0.02 m)
     w_success: float = 5.0  # weight of the success indicator
     w_collision: float = 1.0  # weight of rewards.collision, per kind
     w_workspace: float = 0.2  # weight of rewards.workspace
     w_time: float = 0.01  # weight of rewards.time_step
     terminate_on_collision: bool = True  # end the episode at any collision
-
-    def __post_init__(self) -> None:
-        if self.corridor_tiles not in (1, 2):
-            raise ValueError(f"corridor_tiles must be 1 or 2, got {self.corridor_tiles}")
 
 
 AREA_A_COLUMNS, AREA_B_FIRST_COLUMN, CORRIDOR_ROW, TRACK_COLUMNS, TRACK_ROWS = 3, 7, 2, 11, 5

@@ -11,7 +11,7 @@ from magbot_rl.model.layout import TileLayout
 from magbot_rl.model.scene import CubeConfig, MagBotConfig, SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import ResetOption, Task, rotation_6d
+from magbot_rl.tasks.base import ResetOption, Task, option, rotation_6d
 from magbot_rl.tasks.pick_place import HORIZONTAL
 
 
@@ -19,8 +19,9 @@ from magbot_rl.tasks.pick_place import HORIZONTAL
 class TransportConfig:
     """MagBot/Transport-v0: carry the held cube in +y across two lanes of traffic to a goal beyond them."""
 
-    traffic_speed_m_s: tuple[float, float] = (0.2, 0.35)  # range of the traffic movers' speeds
-    tolerance_m: float = 0.02  # success radius of the cube centre
+    # Range of the traffic movers' speeds, low <= high, inside the traffic_speed_m_s reset option's 0.05-2 m/s.
+    traffic_speed_m_s: tuple[float, float] = option((0.2, 0.35), low=0.05, high=2.0, ordered=True)
+    tolerance_m: float = option(0.02, low=0.0, low_open=True)  # success radius of the cube centre
     # Weight of rewards.progress: the step's decrease of the cube-to-goal distance, scale 0.02 m. A progress term
     # (not a per-step distance penalty) so that ending the episode early by a collision never pays.
     w_progress: float = 1.0
