@@ -35,8 +35,8 @@ from magbot_rl.model.scene import (
     MOVER_JOINTS,
     SceneConfig,
     build_model,
+    layout_bounds,
     magbot_joint_positions,
-    objects_on_layout,
     require_mover_starts,
     require_on_layout,
     require_quaternion,
@@ -165,6 +165,9 @@ class Simulation:
         self.rng = np.random.default_rng(seed)
         self._warning_counts = np.zeros(len(WARNING_NAMES), dtype=np.int64)
         self._warning_numbers = self.data.warning.number  # a view of data.warning[:].number
+        self._state_views = (self.data.qpos, self.data.qvel, self.data.qacc)  # what must stay finite
+        self._cube_xyz = np.add.outer(np.array(self._index.cube_qpos, dtype=int), np.arange(3)).reshape(-1, 3)
+        self._cube_bounds = layout_bounds(self.scene.layout, CUBE_HALF_SIZE_M)
         self.reset(seed)
 
     @property
@@ -395,8 +398,8 @@ class Simulation:
                 sensordata=self._sensors,
             )
             self._collect_warnings()
-            data = self.data
-            if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all() and np.isfinite(data.qacc).all()):
+            qpos, qvel, qacc = self._state_views
+            if not (np.isfinite(qpos).all() and np.isfinite(qvel).all() and np.isfinite(qacc).all()):
                 self._warning_counts[-1] += 1  # "non_finite_state"
                 self._halt_at_last_finite_state()
             found = self._collisions()
@@ -490,11 +493,11 @@ class Simulation:
 
     def cubes_off_layout(self) -> list[int]:
         """Indices of the cubes that have left the layout: knocked off the tiles or fallen through them
-        (:func:`~magbot_rl.model.scene.objects_on_layout`; NaN positions count as off)."""
-        if not self._index.cube_qpos:
-            return []
-        positions = self.data.qpos[np.add.outer(self._index.cube_qpos, np.arange(3))]
-        return np.flatnonzero(~objects_on_layout(self.scene.layout, positions, CUBE_HALF_SIZE_M)).tolist()
+        (:func:`~magbot_rl.model.scene.objects_on_layout`; NaN positions count as off). Runs every env step."""
+        positions = self.data.qpos[self._cube_xyz]  # (n_cubes, 3)
+        low, high = self._cube_bounds
+        inside = (positions >= low) & (positions <= high)  # objects_on_layout, with the bounds worked out once
+        return [] if inside.all() else np.flatnonzero(~inside.all(axis=-1)).tolist()
 
     def place_cube(self, position_m: np.ndarray, quat: np.ndarray = (1.0, 0.0, 0.0, 0.0), cube: int = 0) -> None:
         """Put a cube at rest at a position (m) and orientation (w, x, y, z).
