@@ -15,8 +15,8 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from magbot_rl.config import ENV_OPTIONS
-from magbot_rl.control.action_maps import ACTION_MODES, make_action_map
+from magbot_rl.config import ENV_OPTIONS, check_env_options
+from magbot_rl.control.action_maps import make_action_map
 from magbot_rl.control.planner import MotionLimits
 from magbot_rl.rendering import HumanViewer
 from magbot_rl.sim.simulation import Simulation
@@ -62,10 +62,8 @@ class MagBotEnv(gym.Env):
         tasks = {t.name: t for t in TASKS}
         if task not in tasks:
             raise ValueError(f"unknown task {task!r}; allowed: {list(tasks)}")
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"unknown action_mode {action_mode!r}; allowed: {list(ACTION_MODES)}")
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"unknown render_mode {render_mode!r}; allowed: {self.metadata['render_modes']}")
+        check_env_options({"action_mode": action_mode, "axes": axes, "render_mode": render_mode, "width": width,
+                           "height": height, "motion_limits": motion_limits, "yaw_torque_nm": yaw_torque_nm})  # fmt: skip
         try:
             self.task = tasks[task](**task_options)
         except TypeError as error:

@@ -47,6 +47,7 @@ from magbot_rl.config import (
     TrainConfig,
     algorithm_class,
     apply_override,
+    check_device,
     config_from_dict,
     load_config,
 )
@@ -509,9 +510,9 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
             log.write((command or " ".join(shlex.quote(a) for a in sys.argv)) + "\n")
     except OSError as error:
         raise RunError(f"cannot write in the run folder {str(run_dir)!r}: {error.strerror or error}") from None
-    seed = config.seed + steps  # a resumed run draws new episodes, reproducibly
+    seed = (config.seed + steps) % 2**32  # a resumed run draws new episodes, reproducibly
     venv = build_vec_env(config, seed, run_dir / "monitor", append=resuming)
-    eval_env = build_vec_env(config, seed + 10_000, run_dir / "eval", 1, resuming) if config.eval.every_steps else None
+    eval_env = build_vec_env(config, (seed + 10_000) % 2**32, run_dir / "eval", 1, resuming) if config.eval.every_steps else None
     if config.env.normalize_observation or config.env.normalize_reward:
         statistics = None if unit is None else unit / persistence.NORMALISATION_FILE
         if statistics is not None and statistics.is_file():
@@ -635,6 +636,7 @@ def main(argv: list[str] | None = None) -> int:
             for override in overrides:
                 saved = apply_override(saved, override)
             config = config_from_dict(saved)
+            check_device(config.device)
         else:
             config = load_config(args.config or DEFAULT_CONFIG, overrides)
         run_dir, finished = train(config, args.run_dir, args.resume, progress_bar=not args.no_progress,
