@@ -178,9 +178,11 @@ class MagBot:
         the straight path in linkage coordinates from the current set-point until every point on the way keeps
         the movers on the tiles (with the simulation's margin) and apart and the finger tips above the tiles. A
         mode switch is the same straight path: linkage k3 swings through the vertical, where the modes meet.
-        Raises ``ValueError`` only for a malformed or non-finite pose.
+        Raises ``ValueError`` only for a malformed or non-finite pose, or a mode that is not a bool.
         """
         pose = require_finite(pose, "pose", POSE_FIELDS).reshape(7)
+        if single_track is not None and not isinstance(single_track, bool | np.bool_):
+            raise ValueError(f"single_track must be True, False or None (keep the mode), got {single_track!r}")
         if self._raw:
             self._resume_pose_control()
         sim, channel = self._sim, self._channel

@@ -206,3 +206,15 @@ def test_a_command_without_a_mode_does_not_cancel_a_switch_under_way():
         assert not report.mode_refused
         sim.step()
     assert magbot.single_track() and not magbot.switching_mode()
+
+
+@pytest.mark.parametrize("mode", ["no", 1, 0.0])
+def test_a_mode_that_is_not_a_bool_is_refused_and_changes_nothing(mode):
+    sim = Simulation(SceneConfig(layout=TileLayout.grid(4, 3), magbots=(MagBotConfig(),)), seed=0)
+    magbot = sim.magbots[0]
+    setpoint = magbot.gripper_setpoint().copy()
+    with pytest.raises(ValueError, match="single_track must be True, False or None"):
+        magbot.command_gripper(setpoint, single_track=mode)
+    assert not magbot.single_track()  # 'no' once counted as true and switched the mode
+    np.testing.assert_array_equal(magbot.gripper_setpoint(), setpoint)
+    magbot.command_gripper(setpoint, single_track=np.bool_(False))  # NumPy's bools are bools

@@ -1,7 +1,9 @@
 <mujoco model="magbot_scene">
   <compiler angle="radian"/>
 
-  <option timestep="0.001" impratio="10" integrator="implicitfast" cone="elliptic"/>
+  <option timestep="0.001" impratio="10" integrator="implicitfast" cone="elliptic">
+    <flag autoreset="disable"/>
+  </option>
 
   <visual>
     <global offwidth="1280" offheight="960"/>
