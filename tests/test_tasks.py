@@ -234,3 +234,17 @@ def test_spec_serialises_and_makes_the_same_env(env_id):
     assert again.unwrapped.action_mode == "movers"
     env.close()
     again.close()
+
+
+def test_pick_place_starts_near_the_ends_of_its_range_stay_on_the_tiles():
+    # Seeds 5061 and 5554 once drew a low start at x = 0.613 m that put a mover off the tiles, and reset raised.
+    from magbot_rl import check_workspace
+    from magbot_rl.tasks.base import SAFE_MOVER_SIZE_M
+
+    env = gym.make("envs:MagBot/PickPlace-v0")
+    sim = env.unwrapped.sim
+    for seed in (5061, 5554):
+        env.reset(seed=seed)
+        start = sim.magbots[0].gripper_setpoint()
+        assert check_workspace(start, False, sim.scene.layout, sim.scene.z_m, mover_size_m=SAFE_MOVER_SIZE_M) == 0
+    env.close()

@@ -48,6 +48,7 @@ GRIP_ABOVE_CENTRE_M = 0.001  # the gripper point sits this far above the cube ce
 HORIZONTAL = -np.pi / 2  # alpha of a gripper pointing along +y
 PEDESTAL_X_RANGE_M = (0.33, 0.63)  # where the episodes draw the pedestals (start and goal, either side)
 MIN_PEDESTAL_GAP_M = 0.10  # closest pinned pedestals: the gripper fits between them
+START_REDRAWS = 50  # tries at a gripper start that keeps the movers on the tiles
 
 
 class PickPlaceTask(Task):
@@ -90,11 +91,12 @@ class PickPlaceTask(Task):
         side = rng.choice([-1.0, 1.0])
         start_x = rng.uniform(0.35, 0.41) if side > 0 else rng.uniform(0.55, 0.61)
         offset_x = side * rng.uniform(*c.goal_offset_x_m)
-        gripper = np.array(
+        draw_gripper = lambda: np.array(  # noqa: E731  (an offset from the cube in x)
             [rng.uniform(-0.005, 0.005), PEDESTAL_Y_M - rng.uniform(0.05, 0.08),
              c.start_height_m + CUBE_HALF_M + GRIP_ABOVE_CENTRE_M + rng.uniform(0.0, 0.02), HORIZONTAL, 0.0, 0.0,
              GEOMETRY.finger_opening_max_m]
         )  # fmt: skip
+        gripper = draw_gripper()
         goal_x = start_x + offset_x
         if "cube_x_m" in options:  # a drawn goal next to a pinned cube: towards the middle, kept in the drawn range
             start_x = float(options["cube_x_m"])
@@ -102,6 +104,13 @@ class PickPlaceTask(Task):
             goal_x = float(np.clip(start_x + toward_middle * abs(offset_x), *PEDESTAL_X_RANGE_M))
         goal_x = float(options.get("goal_x_m", goal_x))
         gripper[0] += start_x  # drawn as an offset from the cube
+        # Near the ends of the cube's range a low start can put a mover off the tiles (2 seeds in 6000): draw the
+        # gripper again there. Draws that were safe are unchanged.
+        for _ in range(START_REDRAWS):
+            if "start_pose" in options or not self.workspace_flags(sim, gripper):
+                break
+            gripper = draw_gripper()
+            gripper[0] += start_x
         gripper = options.get("start_pose", gripper)
         if {"cube_x_m", "goal_x_m"} & set(options) and abs(goal_x - start_x) < MIN_PEDESTAL_GAP_M:
             raise ValueError(f"goal_x_m {goal_x} must be at least {MIN_PEDESTAL_GAP_M} m from cube_x_m {start_x}")
