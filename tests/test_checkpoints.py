@@ -275,3 +275,15 @@ def test_eval_checks_its_output_paths_before_any_episode(tmp_path):
     command[-3:] = ["1", "--json", str(nested)]
     assert subprocess.run(command, cwd=ROOT, capture_output=True, timeout=120).returncode == 0
     assert json.loads(nested.read_text())["episodes"] == 1
+
+
+def test_the_committed_reach_policy_evaluates_from_a_clone_without_pickles(tmp_path):
+    committed = ROOT / "docs/results/reach_ppo"
+    assert not list(committed.rglob("*.pkl"))
+    report = tmp_path / "reach.json"
+    command = [sys.executable, str(ROOT / "eval.py"), str(committed), "--episodes", "5", "--json", str(report)]
+    result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    metrics = json.loads(report.read_text())
+    recorded = json.loads((ROOT / "docs/results/reach_ppo.json").read_text())  # the README's row, 100 episodes
+    assert metrics["success_rate"] == 1.0 == recorded["success_rate"]
