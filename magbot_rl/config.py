@@ -375,13 +375,7 @@ def _check_values(c: TrainConfig) -> None:
         if not task.goal_conditioned:
             goal_ids = [t.name for t in TASKS if t.goal_conditioned]
             raise ConfigError(f"config key 'algorithm.her': {c.env.id} is not goal-conditioned; HER needs {goal_ids}")
-        for key, value in c.algorithm.her.items():
-            where = f"algorithm.her.{key}"
-            if key not in HER_KWARGS:
-                raise ConfigError(f"unknown config key '{where}'; allowed: {sorted(HER_KWARGS)}")
-            _check_type(where, value, HER_KWARGS[key])
-            if key in HER_RULES:
-                _check_rule(where, value, HER_RULES[key])
+        _check_mapping("algorithm.her", c.algorithm.her, HER_KWARGS, HER_RULES)
         starts = c.algorithm.kwargs.get("learning_starts", 100)
         if starts < task.max_episode_steps:  # HER samples only from finished episodes
             raise ConfigError(
@@ -544,15 +538,20 @@ def _argument_problem(key: str, value: Any) -> str | None:
     return None
 
 
+def _check_mapping(path: str, mapping: dict, types: dict, rules: dict) -> None:
+    """A mapping of known keys: each name from ``types`` (with its YAML types), its range from ``rules``."""
+    for key, value in mapping.items():
+        where = f"{path}.{key}"
+        if key not in types:
+            raise ConfigError(f"unknown config key '{where}'; allowed: {sorted(types)}")
+        _check_type(where, value, types[key])
+        if key in rules:
+            _check_rule(where, value, rules[key])
+
+
 def _check_policy_kwargs(section: AlgorithmSection) -> None:
     """Names and types from POLICY_KWARGS, ranges from POLICY_RULES, net_arch layer sizes positive ints."""
-    for key, value in section.policy_kwargs.items():
-        where = f"algorithm.policy_kwargs.{key}"
-        if key not in POLICY_KWARGS:
-            raise ConfigError(f"unknown config key '{where}'; allowed: {sorted(POLICY_KWARGS)}")
-        _check_type(where, value, POLICY_KWARGS[key])
-        if key in POLICY_RULES:
-            _check_rule(where, value, POLICY_RULES[key])
+    _check_mapping("algorithm.policy_kwargs", section.policy_kwargs, POLICY_KWARGS, POLICY_RULES)
     if "activation_fn" in section.policy_kwargs:
         _choice("algorithm.policy_kwargs.activation_fn", section.policy_kwargs["activation_fn"], ACTIVATIONS)
     arch = section.policy_kwargs.get("net_arch", [])
