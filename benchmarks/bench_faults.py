@@ -21,9 +21,19 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def start(arguments: list[str]) -> subprocess.Popen:
+def start(arguments: list[str], log: Path) -> subprocess.Popen:
+    """train.py with its stdout piped here and its stderr appended to ``log`` (never a full pipe)."""
     command = [sys.executable, str(ROOT / "train.py"), *arguments, "--no-progress", "--no-eval"]
-    return subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    with open(log, "a") as errors:
+        return subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=errors, text=True)
+
+
+def monitor_steps(run_dir: Path) -> int:
+    """Env steps of the finished training episodes in the run's monitor files."""
+    total = 0
+    for path in (run_dir / "monitor").glob("*.monitor.csv"):
+        total += sum(int(line.split(",")[1]) for line in path.read_text().splitlines()[2:])
+    return total
 
 
 def wait_for_line(process: subprocess.Popen, prefix: str, timeout_s: float = 300) -> str | None:
@@ -57,10 +67,10 @@ def main() -> int:
              f"algorithm.kwargs.buffer_size={args.buffer_size}", "--run-dir", str(root)]  # fmt: skip
     run_dir, resumes, resumed, restarts, inside_save, finished_early = None, 0, 0, 0, 0, 0
     for kill in range(args.kills + 1):
-        process = start(first if run_dir is None else ["--resume", str(run_dir)])
+        process = start(first if run_dir is None else ["--resume", str(run_dir)], root / "stderr.log")
         folder = wait_for_line(process, "run folder: ")
         if folder is None:
-            print(f"attempt {kill}: train.py ended without a run folder:\n{process.stderr.read()[-2000:]}")
+            print(f"attempt {kill}: train.py ended without a run folder:\n{(root / 'stderr.log').read_text()[-2000:]}")
             return 1
         run_dir = Path(folder.removeprefix("run folder: "))
         if kill > 0:
@@ -92,7 +102,11 @@ def main() -> int:
           f"resumes: {resumed} of {resumes} succeeded ({restarts} from step 0, killed before a first checkpoint); final exit code {process.returncode}")  # fmt: skip
     print(f"transitions: {transitions} in the final replay buffer at step {steps} of {args.total_timesteps}: "
           f"{steps - transitions} lost")  # fmt: skip
-    return 0 if resumed == resumes and transitions == steps == args.total_timesteps and process.returncode == 0 else 1
+    logged = monitor_steps(run_dir)
+    print(f"monitor: {logged} steps in finished episodes (at most {steps}: episodes after a checkpoint are cut "
+          f"on resume, never logged twice; an episode a kill cut short is not logged)")  # fmt: skip
+    whole = resumed == resumes and transitions == steps == args.total_timesteps and logged <= steps
+    return 0 if whole and process.returncode == 0 else 1
 
 
 if __name__ == "__main__":

@@ -148,6 +148,9 @@ def find_checkpoint(path: Path) -> tuple[Path, Path | None]:
             units = [path / "best", path / "final", *(unit for _, unit in reversed(checkpoints(path)))]
             unit = next((u for u in units if u.is_dir()), None)
             if unit is None:
+                old = [name for name in ("best_model.zip", "final_model.zip") if (path / name).is_file()]
+                if old:  # the layout before whole-or-ignored units
+                    return path / old[0], path
                 raise EvalError(f"{str(path)!r} holds no best/, final/ or checkpoints/<N>_steps/ (is it a run folder?)")
             run_dir = path
         try:
@@ -157,6 +160,8 @@ def find_checkpoint(path: Path) -> tuple[Path, Path | None]:
         return unit / persistence.MODEL_FILE, run_dir
     if not path.is_file():
         raise EvalError(f"checkpoint {str(path)!r} does not exist")
+    if (path.parent / persistence.MANIFEST).is_file():  # a model inside a unit: checked as the unit is
+        return find_checkpoint(path.parent)
     return path, _run_folder_of(path.parent)
 
 
@@ -174,7 +179,12 @@ def _normalisation_file(model_file: Path, trust_pickle: bool) -> Path:
     plain = model_file.with_name(persistence.NORMALISATION_FILE)
     if plain.is_file():
         return plain
-    pickled = model_file.with_name("best_vecnormalize.pkl" if model_file.name == "best_model.zip" else "vecnormalize.pkl")
+    name = model_file.name  # the older layout's names: best_model.zip, final_model.zip, model_<N>_steps.zip
+    pickled = model_file.with_name(
+        "best_vecnormalize.pkl" if name == "best_model.zip" else
+        name.replace("model_", "vecnormalize_").replace(".zip", ".pkl") if name.startswith("model_") else
+        "vecnormalize.pkl"
+    )  # fmt: skip
     if pickled.is_file():
         if not trust_pickle:
             raise EvalError(f"the normalisation statistics {str(pickled)!r} are a pickle (an older run's format), "

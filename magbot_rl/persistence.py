@@ -11,10 +11,13 @@ entry it does not know, unless the caller trusts the file.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import shutil
+import signal
+import threading
 import zipfile
 from pathlib import Path
 
@@ -26,6 +29,23 @@ NORMALISATION_FILE = "vecnormalize.npz"
 REPLAY_BUFFER_FILE = "replay_buffer.pkl"  # a pickle: read only when resuming one's own run
 POSITIONS_FILE = "positions.json"  # sizes of the run's monitor files at the checkpoint
 TEMPORARY_PREFIX = ".tmp-"  # folders being written; never read, removed on the next start
+
+
+# The entries of the ``data`` JSON that SB3 (2.9) writes for PPO, SAC, TD3 and TQC (all set at construction, none
+# during learning). ``load`` copies every entry onto the model, and some are not inert (a string ``env`` is given
+# to ``gym.make``, which imports the module it names), so a zip with any other entry is refused.
+SB3_DATA_KEYS = frozenset("""
+    _current_progress_remaining _episode_num _last_episode_starts _last_obs _last_original_obs _n_updates
+    _num_timesteps_at_start _stats_window_size _total_timesteps action_noise action_space actor_batch_norm_stats
+    actor_batch_norm_stats_target batch_norm_stats batch_norm_stats_target batch_size buffer_size clip_range
+    clip_range_vf critic_batch_norm_stats critic_batch_norm_stats_target ent_coef ep_info_buffer ep_success_buffer
+    gae_lambda gamma gradient_steps learning_rate learning_starts lr_schedule max_grad_norm n_envs n_epochs n_steps
+    normalize_advantage num_timesteps observation_space optimize_memory_usage policy_class policy_delay
+    policy_kwargs replay_buffer_class replay_buffer_kwargs rollout_buffer_class rollout_buffer_kwargs
+    sde_sample_freq seed start_time target_entropy target_kl target_noise_clip target_policy_noise
+    target_update_interval tau tensorboard_log top_quantiles_to_drop_per_net train_freq use_sde use_sde_at_warmup
+    verbose vf_coef
+""".split())
 
 
 class UnsafeFileError(ValueError):
@@ -87,15 +107,34 @@ def commit_unit(temporary: Path, name: str, meta: dict) -> Path:
     write_atomic(temporary / MANIFEST, json.dumps({**meta, "files": files}, indent=1).encode())
     _fsync_folder(temporary)
     final = temporary.parent / name
-    if final.exists():  # best/ and final/ are replaced: the old one goes only after the new one is whole
-        retired = temporary.parent / f"{TEMPORARY_PREFIX}{name}-retired-{os.getpid()}"
-        os.replace(final, retired)
-        os.replace(temporary, final)
-        shutil.rmtree(retired, ignore_errors=True)
-    else:
-        os.replace(temporary, final)
+    with _signals_held():
+        if final.exists():  # replaced (best/, final/): the old one goes only once the new one is in its place
+            retired = temporary.parent / f"{TEMPORARY_PREFIX}{name}-retired-{os.getpid()}"
+            os.replace(final, retired)
+            try:
+                os.replace(temporary, final)
+            except BaseException:
+                os.replace(retired, final)
+                raise
+            shutil.rmtree(retired, ignore_errors=True)
+        else:
+            os.replace(temporary, final)
     _fsync_folder(final.parent)
     return final
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """Hold SIGINT and SIGTERM (delivered on leaving) where a unit changes its name, so that no name is left empty."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def read_manifest(unit: Path, verify: bool = True) -> dict:
@@ -134,9 +173,15 @@ def drop_file(unit: Path, name: str) -> None:
 
 
 def remove_temporaries(folder: Path) -> list[Path]:
-    """Delete what interrupted writers left in ``folder`` (``.tmp-*``); returns what was removed."""
+    """Delete what interrupted writers left in ``folder`` (``.tmp-*``), except a retired unit whose name is empty
+    (a process killed between the two renames of :func:`commit_unit`), which gets its name back; returns what was
+    removed."""
     removed = []
-    for path in Path(folder).glob(f"{TEMPORARY_PREFIX}*"):
+    for path in sorted(Path(folder).glob(f"{TEMPORARY_PREFIX}*")):
+        name, retired, _ = path.name.removeprefix(TEMPORARY_PREFIX).rpartition("-retired-")
+        if retired and path.is_dir() and not (path.parent / name).exists():
+            os.replace(path, path.parent / name)
+            continue
         shutil.rmtree(path) if path.is_dir() else path.unlink(missing_ok=True)
         removed.append(path)
     return removed
@@ -206,14 +251,21 @@ def load_normalisation(path: Path, venv, training: bool = False):
 
 
 # ---------------------------------------------------------------------- SB3 models without unpickling
-def pickled_entries(path: Path) -> list[str]:
-    """Names of the cloudpickled entries of an SB3 zip's ``data`` (read as JSON; nothing unpickled)."""
+def _data(path: Path) -> dict:
+    """An SB3 zip's ``data`` entry, read as JSON (nothing unpickled)."""
     try:
         with zipfile.ZipFile(path) as archive:
             data = json.loads(archive.read("data"))
     except (KeyError, ValueError, zipfile.BadZipFile, OSError) as error:
         raise BrokenCheckpointError(f"{path} is not a Stable-Baselines3 model ({error})") from None
-    return sorted(k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v)
+    if not isinstance(data, dict):
+        raise BrokenCheckpointError(f"{path} is not a Stable-Baselines3 model (its data is not a mapping)")
+    return data
+
+
+def pickled_entries(path: Path) -> list[str]:
+    """Names of the cloudpickled entries of an SB3 zip's ``data``."""
+    return sorted(k for k, v in _data(path).items() if isinstance(v, dict) and ":serialized:" in v)
 
 
 def rebuilt_entries(algorithm: str, observation_space, action_space, policy: str | None,
@@ -233,6 +285,7 @@ def rebuilt_entries(algorithm: str, observation_space, action_space, policy: str
         target_entropy = -float(np.prod(action_space.shape))
     rebuilt = {} if policy_kwargs is None else {"policy_kwargs": policy_kwargs}
     return rebuilt | {
+        "env": None,  # never written by SB3; a string here would be given to gym.make
         "policy_class": cls.policy_aliases[name],
         "observation_space": observation_space,
         "action_space": action_space,
@@ -259,11 +312,12 @@ def load_model(path: Path, algorithm: str, rebuilt: dict, env=None, device: str 
     unless ``trust_pickle`` (then SB3 unpickles it)."""
     from magbot_rl.config import algorithm_class
 
+    unexpected = sorted(set(_data(path)) - SB3_DATA_KEYS)
     unknown = [k for k in pickled_entries(path) if k not in rebuilt]
-    if unknown and not trust_pickle:
+    if (unexpected or unknown) and not trust_pickle:
         raise UnsafeFileError(
-            f"{path} holds pickled entries that cannot be rebuilt from the run's config ({unknown}); unpickling "
-            f"them can run any code: pass --trust-pickle only for a file you trust"
+            f"{path} holds entries that SB3 does not write or that cannot be rebuilt from the run's config "
+            f"({unexpected + unknown}); loading them can run any code: pass --trust-pickle only for a file you trust"
         )
     return algorithm_class(algorithm).load(path, env=env, device=device, custom_objects={**rebuilt, **(extra or {})})
 
@@ -288,8 +342,7 @@ def _same_space(entry: dict, space) -> bool:
 
 def space_mismatches(path: Path, observation_space, action_space) -> list[str]:
     """What differs between the spaces an SB3 zip was trained on (read from its JSON) and the given ones."""
-    with zipfile.ZipFile(path) as archive:
-        data = json.loads(archive.read("data"))
+    data = _data(path)
     found = []
     for what, space in (("observation", observation_space), ("action", action_space)):
         entry = data.get(f"{what}_space")

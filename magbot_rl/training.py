@@ -18,8 +18,10 @@ optimiser, replay buffer and normalisation statistics): nothing trained on befor
 from __future__ import annotations
 
 import contextlib
+import copy
 import datetime
 import functools
+import io
 import itertools
 import json
 import os
@@ -30,6 +32,7 @@ import signal
 import sys
 import threading
 import time
+import zipfile
 from collections import defaultdict
 from pathlib import Path
 
@@ -315,10 +318,25 @@ class CheckpointEveryCallback(BaseCallback):
 
     def _on_training_start(self) -> None:
         self.next_steps = self._next()
+        self._mark()
+
+    def _mark(self) -> None:
+        """Remember the consistent point: step, monitor positions and (on-policy, whose rollout in progress is
+        dropped on a stop) the normalisation statistics."""
         self.consistent_steps, self.positions = self.num_timesteps, monitor_positions(self.run_dir)
+        normalise = self.model.get_vec_normalize_env()
+        if self.on_policy and normalise is not None:
+            self.statistics = copy.deepcopy((normalise.obs_rms, normalise.ret_rms))
+
+    def rewind(self) -> None:
+        """Put the model back to the consistent point before it is saved after a stop."""
+        self.model.num_timesteps = self.consistent_steps
+        normalise = self.model.get_vec_normalize_env()
+        if self.on_policy and normalise is not None:
+            normalise.obs_rms, normalise.ret_rms = copy.deepcopy(self.statistics)
 
     def _on_rollout_start(self) -> None:
-        self.consistent_steps, self.positions = self.num_timesteps, monitor_positions(self.run_dir)
+        self._mark()
         if self.stop.requested:
             raise TrainingInterrupted
         if self.every_steps and self.num_timesteps >= self.next_steps:
@@ -344,27 +362,59 @@ class SaveBestCallback(BaseCallback):
         return True
 
 
+class AtomicEvalCallback(EvalCallback):
+    """SB3's EvalCallback, with ``evaluations.npz`` written to a temporary name and renamed into place (a kill while
+    SB3 writes it straight onto the file left a run that could neither resume nor plot)."""
+
+    def _on_step(self) -> bool:
+        final = self.log_path  # SB3 appends .npz
+        self.log_path = os.path.join(os.path.dirname(final), f"{persistence.TEMPORARY_PREFIX}evaluations-{os.getpid()}")
+        try:
+            result = super()._on_step()
+        finally:
+            written, self.log_path = Path(self.log_path + ".npz"), final
+        if written.exists():
+            with open(written, "rb") as file:
+                os.fsync(file.fileno())
+            os.replace(written, final + ".npz")
+        return result
+
+    def restore_history(self, path: Path, steps: int) -> None:
+        """Take the evaluations up to ``steps`` from a resumed run's ``evaluations.npz``, and rewrite it so."""
+        try:
+            with np.load(path, allow_pickle=False) as old:
+                history = {k: np.asarray(old[k]) for k in old.files}
+            keep = history["timesteps"] <= steps
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as error:
+            print(f"{path} is unreadable ({type(error).__name__}: {error}): the evaluation history starts again",
+                  file=sys.stderr)  # fmt: skip
+            return
+        self.evaluations_timesteps = list(history["timesteps"][keep])
+        self.evaluations_results = [list(r) for r in history["results"][keep]]
+        self.evaluations_length = [list(r) for r in history["ep_lengths"][keep]]
+        if "successes" in history:
+            self.evaluations_successes = [list(r) for r in history["successes"][keep]]
+        if self.evaluations_results:
+            self.best_mean_reward = float(np.max(np.mean(self.evaluations_results, axis=1)))
+        buffer = io.BytesIO()
+        np.savez(buffer, **{k: v[keep] for k, v in history.items()})
+        persistence.write_atomic(path, buffer.getvalue())
+
+
 def _callbacks(config: TrainConfig, run_dir: Path, eval_env, stop: StopRequest, steps: int) -> CallbackList:
     on_policy = config.algorithm.name not in OFF_POLICY
     callbacks = [CheckpointEveryCallback(run_dir, config.checkpoint_every_steps, stop, on_policy), TaskMetricsCallback()]
     if eval_env is not None:
-        evaluation = EvalCallback(
+        evaluation = AtomicEvalCallback(
             eval_env, n_eval_episodes=config.eval.episodes,
             eval_freq=max(1, config.eval.every_steps // config.env.n_envs),  # in calls: one call = n_envs steps
             log_path=str(run_dir / "eval"), deterministic=config.eval.deterministic,
             callback_on_new_best=SaveBestCallback(run_dir), verbose=1,
         )  # fmt: skip
+        evaluation.n_calls = steps // config.env.n_envs  # a resumed run keeps the schedule of evaluations
         previous = run_dir / "eval" / "evaluations.npz"
         if steps and previous.is_file():  # resume: keep the history up to the checkpoint
-            with np.load(previous, allow_pickle=False) as old:
-                keep = np.asarray(old["timesteps"]) <= steps
-                evaluation.evaluations_timesteps = list(np.asarray(old["timesteps"])[keep])
-                evaluation.evaluations_results = [list(r) for r in np.asarray(old["results"])[keep]]
-                evaluation.evaluations_length = [list(r) for r in np.asarray(old["ep_lengths"])[keep]]
-                if "successes" in old.files:
-                    evaluation.evaluations_successes = [list(r) for r in np.asarray(old["successes"])[keep]]
-            if evaluation.evaluations_results:
-                evaluation.best_mean_reward = float(np.max(np.mean(evaluation.evaluations_results, axis=1)))
+            evaluation.restore_history(previous, steps)
         callbacks.append(evaluation)
     return CallbackList(callbacks)
 
@@ -415,10 +465,9 @@ def choose_checkpoint(run_dir: Path, named: Path | None, needed: list[str], go_w
         missing = [part for part in needed if RESUMABLE_PARTS[part] not in manifest["files"] and part not in go_without]
         if missing:
             flags = " ".join(f"--resume-without {part}" for part in missing)
-            raise RunError(
-                f"checkpoint {unit} has no {' and no '.join(missing)} (a newer checkpoint is damaged or was never "
-                f"written); resuming without it changes the training: pass {flags} to go on anyway"
-            )
+            why = "" if named else " (a newer checkpoint is damaged, or this one's was dropped once a newer was whole)"
+            raise RunError(f"checkpoint {unit} has no {' and no '.join(missing)}{why}; resuming without it changes the "
+                           f"training: pass {flags} to go on anyway")  # fmt: skip
         return steps, unit, manifest
     raise RunError(f"{str(run_dir)!r} has no whole checkpoint to resume from (checkpoints/<N>_steps with its "
                    f"{persistence.MANIFEST})")  # fmt: skip
@@ -434,14 +483,22 @@ def _rewind_monitors(run_dir: Path, positions: dict[str, int]) -> None:
 
 
 def _set_aside_newer(run_dir: Path, steps: int) -> None:
-    """Move checkpoints newer than the one resumed from (damaged, or a named older one was chosen) into
-    ``checkpoints/superseded/``, so that the next resume does not take them."""
-    for newer_steps, unit in checkpoints(run_dir):
-        if newer_steps > steps:
-            target = unit.parent / "superseded" / f"{unit.name}-{datetime.datetime.now():%Y%m%d-%H%M%S}"
-            target.parent.mkdir(exist_ok=True)
-            os.replace(unit, target)
-            print(f"moved {unit} aside to {target} (newer than the checkpoint resumed from)", file=sys.stderr)
+    """Move checkpoints newer than the one resumed from (damaged, or a named older one was chosen), and a ``best/``
+    saved after it, into ``checkpoints/superseded/``, so that neither the next resume nor eval.py takes them."""
+    newer = [unit for unit_steps, unit in checkpoints(run_dir) if unit_steps > steps]
+    best = Path(run_dir) / "best"
+    if best.is_dir():
+        try:
+            best_steps = persistence.read_manifest(best, verify=False).get("steps", 0)
+        except persistence.BrokenCheckpointError:
+            best_steps = steps + 1  # not whole: of no use either
+        if best_steps > steps:
+            newer.append(best)  # an evaluation after the checkpoint: the resumed run evaluates again
+    for unit in newer:
+        target = run_dir / "checkpoints" / "superseded" / f"{unit.name}-{datetime.datetime.now():%Y%m%d-%H%M%S}"
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(unit, target)
+        print(f"moved {unit} aside to {target} (newer than the checkpoint resumed from)", file=sys.stderr)
 
 
 def load_for_training(config: TrainConfig, unit: Path, venv, run_dir: Path):
@@ -457,9 +514,9 @@ def load_for_training(config: TrainConfig, unit: Path, venv, run_dir: Path):
         model.replay_buffer_kwargs = her_buffer_kwargs(config)
     if config.algorithm.action_noise_std:
         model.action_noise = action_noise(config, venv)
-    buffer = unit / persistence.REPLAY_BUFFER_FILE
-    if config.algorithm.name in OFF_POLICY and buffer.is_file():
-        model.load_replay_buffer(buffer)
+    listed = persistence.read_manifest(unit, verify=False)["files"]
+    if config.algorithm.name in OFF_POLICY and persistence.REPLAY_BUFFER_FILE in listed:
+        model.load_replay_buffer(unit / persistence.REPLAY_BUFFER_FILE)
     return model
 
 
@@ -543,14 +600,19 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
                 )  # fmt: skip
             except TrainingInterrupted:
                 checkpoint = callbacks.callbacks[0]
-                model.num_timesteps = checkpoint.consistent_steps  # an on-policy rollout in progress is not kept
-                path = save_checkpoint(model, run_dir, checkpoint.positions)
+                checkpoint.rewind()  # an on-policy rollout in progress is not kept
+                found = dict(checkpoints(run_dir))
+                path = found.get(model.num_timesteps) or save_checkpoint(model, run_dir, checkpoint.positions)
                 print(f"interrupted at step {model.num_timesteps}: saved {path}")
                 print(f"resume with: python train.py --resume {run_dir}")
                 return run_dir, False
         write_model_unit(model, run_dir, "final", {"kind": "final"})
         if not checkpoints(run_dir) or checkpoints(run_dir)[-1][0] != model.num_timesteps:  # not saved at this step
             save_checkpoint(model, run_dir, monitor_positions(run_dir))
+    except OSError as error:  # a full disk or a folder gone under the monitor, TensorBoard or evaluation writers
+        found = checkpoints(run_dir)
+        raise RunError(f"training stopped: {error.strerror or error} ({getattr(error, 'filename', '') or run_dir}); "
+                       f"the newest complete checkpoint is {found[-1][1] if found else 'none'}") from None  # fmt: skip
     except KeyboardInterrupt:  # a second Ctrl-C, possibly inside a save: that save leaves no trace
         found = checkpoints(run_dir)
         print(f"\nstopped at once: the newest complete checkpoint is {found[-1][1] if found else 'none'}"

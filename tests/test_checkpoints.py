@@ -121,6 +121,34 @@ def test_a_second_training_of_the_same_run_folder_is_refused(tmp_path, capsys):
     assert [s for s, _ in checkpoints(run_dir)] == [100]  # nothing was written by the refused one
 
 
+def test_a_truncated_evaluation_history_does_not_stop_a_resume(tmp_path, capsys):
+    arguments = [*SAC, "--set", "eval.every_steps=100", "--set", "eval.episodes=1"]
+    assert main([*arguments, "--set", "total_timesteps=200", "--run-dir", str(tmp_path)]) == 0
+    run_dir = only_run(tmp_path)
+    history = run_dir / "eval/evaluations.npz"
+    history.write_bytes(history.read_bytes()[:100])  # as a kill inside SB3's own np.savez left it
+    capsys.readouterr()
+    assert main(["--resume", str(run_dir), "--set", "total_timesteps=300", "--no-progress", "--no-eval"]) == 0
+    assert "evaluation history starts again" in capsys.readouterr().err
+    import numpy as np
+
+    with np.load(history) as evaluations:
+        assert list(evaluations["timesteps"]) == [300]  # on the uninterrupted schedule, every 100 steps
+
+
+def test_a_kill_between_the_renames_of_a_replaced_unit_loses_neither(tmp_path):
+    # best/ is replaced by two renames: old -> .tmp-best-retired-<pid>, new -> best. Killed between them, the next
+    # start gives the retired one its name back and removes only the unsealed leftovers.
+    temporary = persistence.begin_unit(tmp_path, "best")
+    (temporary / "model.zip").write_bytes(b"old")
+    persistence.commit_unit(temporary, "best", {"steps": 100})
+    os.replace(tmp_path / "best", tmp_path / ".tmp-best-retired-123")
+    (tmp_path / ".tmp-best-456").mkdir()  # the new one, never sealed
+    removed = persistence.remove_temporaries(tmp_path)
+    assert removed == [tmp_path / ".tmp-best-456"]
+    assert persistence.read_manifest(tmp_path / "best")["steps"] == 100
+
+
 def test_simultaneous_runs_get_their_own_folders(tmp_path):
     config = TrainConfig(name="race")
     with concurrent.futures.ThreadPoolExecutor(32) as pool:
@@ -239,6 +267,16 @@ def test_eval_never_unpickles_a_shared_run(shared_run, tmp_path):
     result = evaluate(run_dir, tmp_path)
     assert result.returncode == 2 and "'surprise'" in result.stderr and "--trust-pickle" in result.stderr
     assert not marker.exists() and "Traceback" not in result.stderr
+
+
+def test_eval_refuses_plain_entries_that_sb3_never_writes(shared_run, tmp_path):
+    # SB3's load copies every entry onto the model, and gives a string "env" to gym.make, which imports the module
+    # named before the colon: here the standard library's "this", which prints the Zen of Python when imported.
+    run_dir = shutil.copytree(shared_run, tmp_path / "run")
+    shutil.rmtree(run_dir / "best", ignore_errors=True)
+    rewrite_data(run_dir / "final/model.zip", lambda data: data.update({"env": "this:Nope-v0"}))
+    result = evaluate(run_dir, tmp_path)
+    assert result.returncode == 2 and "'env'" in result.stderr and "The Zen of Python" not in result.stdout
 
 
 def test_eval_refuses_an_old_style_normalisation_pickle(shared_run, tmp_path):

@@ -1,6 +1,7 @@
 # Reach with PPO (on-policy), 4 environments in one process: the default config (python train.py).
-# Budget: 100,000 env steps, 509 s on the 2-core CPU machine (with other jobs running beside it).
-# Result: 95 % success in evaluation from 40,000 steps on, 100 % from 50,000; eval.py on the run (best_model.zip):
+# Budget: 100,000 env steps, 291 s on the 2-core CPU machine (with other jobs running beside it); committed as
+# docs/results/reach_ppo.
+# Result: 95 % success in evaluation from 40,000 steps on, 100 % from 50,000; eval.py on the run (its best model):
 # 100 % over 100 deterministic episodes (95 % CI 96.3 to 100 %).
 env:
   id: MagBot/Reach-v0

@@ -1,6 +1,6 @@
 # Transport (carry the cube across two lanes of traffic) with SAC.
 # Budget: 50,000 env steps, 1236 s on the 2-core CPU machine (with the test suite and benchmarks beside it).
-# Result: eval.py on the run (best_model.zip): 60 % success over 50 deterministic episodes (95 % CI 46.2 to 72.4 %),
+# Result: eval.py on the run (its best model): 60 % success over 50 deterministic episodes (95 % CI 46.2 to 72.4 %),
 # 3.86 s per success (the scripted expert: 100 %, 7.26 s); the failures are collisions with the traffic.
 env:
   id: MagBot/Transport-v0
