@@ -55,8 +55,12 @@ def main() -> int:
     parser.add_argument("--checkpoint-every", type=int, default=100)
     parser.add_argument("--buffer-size", type=int, default=100_000, help="larger: longer saves, more kills inside")
     parser.add_argument("--max-delay-s", type=float, default=6.0, help="kill within this long after the start")
-    parser.add_argument("--inside-saves", type=int, default=3,
-                        help="of the kills, this many wait for a checkpoint save to begin (the others are at random)")
+    parser.add_argument(
+        "--inside-saves",
+        type=int,
+        default=3,
+        help="of the kills, this many wait for a checkpoint save to begin (the others are at random)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     rng = random.Random(args.seed)
@@ -98,8 +102,9 @@ def main() -> int:
         buffer = pickle.load(file)
     transitions = int(buffer.size() * buffer.n_envs)
     print(f"run folder: {run_dir}")
-    print(f"kills: {args.kills - finished_early} ({inside_save} while a checkpoint was being written); "
-          f"resumes: {resumed} of {resumes} succeeded ({restarts} from step 0, killed before a first checkpoint); final exit code {process.returncode}")  # fmt: skip
+    print(f"kills: {args.kills - finished_early} ({inside_save} while a checkpoint was being written); resumes: "
+          f"{resumed} of {resumes} succeeded ({restarts} from step 0, killed before a first checkpoint); final exit "
+          f"code {process.returncode}")  # fmt: skip
     print(f"transitions: {transitions} in the final replay buffer at step {steps} of {args.total_timesteps}: "
           f"{steps - transitions} lost")  # fmt: skip
     logged = monitor_steps(run_dir)

@@ -62,8 +62,10 @@ class MagBotEnv(gym.Env):
         tasks = {t.name: t for t in TASKS}
         if task not in tasks:
             raise ValueError(f"unknown task {task!r}; allowed: {list(tasks)}")
-        check_env_options({"action_mode": action_mode, "axes": axes, "render_mode": render_mode, "width": width,
-                           "height": height, "motion_limits": motion_limits, "yaw_torque_nm": yaw_torque_nm})  # fmt: skip
+        check_env_options(
+            {"action_mode": action_mode, "axes": axes, "render_mode": render_mode, "width": width, "height": height,
+             "motion_limits": motion_limits, "yaw_torque_nm": yaw_torque_nm}
+        )  # fmt: skip
         try:
             self.task = tasks[task](**task_options)
         except TypeError as error:
@@ -149,12 +151,16 @@ class MagBotEnv(gym.Env):
         goal_terms = self.task.goal_terms(achieved[None], desired[None], success)
         info.update({f"reward_{k}": float(v[0]) for k, v in goal_terms.items()})
         info["is_success"] = bool(success[0])
-        reward = float(sum(v for k, v in info.items() if k.startswith("reward_")))
         info["warnings"] = self.sim.warnings()  # since reset: an instability is reported until the episode ends
         collided = bool(collisions) and self.task.config.terminate_on_collision
         terminated, truncated, info["termination_reason"], info["truncation_reason"] = episode_end(
             info["is_success"], collided, bool(self.sim.cubes_off_layout()), info["warnings"]
         )
+        # Losing the object is charged the worst the steps left could have paid: it never beats trying.
+        steps_left = self.task.max_episode_steps - self._steps
+        lost = info["termination_reason"] == "object_off_layout"
+        info["reward_object_off_layout"] = steps_left * self.task.min_step_reward() if lost else 0.0
+        reward = float(sum(v for k, v in info.items() if k.startswith("reward_")))
         if self.render_mode == "human":
             self.render()
         return observation, reward, terminated, truncated, info

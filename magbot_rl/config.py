@@ -36,8 +36,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
+from magbot_rl.model.scene import OFFSCREEN_SIZE_PX
 from magbot_rl.tasks.base import OptionError, Rule, check_option, is_finite, is_number
 
 ALGORITHMS = ("PPO", "SAC", "TD3", "TQC")
@@ -79,15 +81,17 @@ ENV_OPTIONS: dict[str, tuple[type, ...]] = {
     "yaw_torque_nm": (float, int, type(None)),
 }
 RENDER_MODES = ("human", "rgb_array")  # the env's metadata["render_modes"]
-MAX_IMAGE_SIZE = 8192  # pixels: the largest rendered width or height (far above any video; a typo's guard)
 
 POSITIVE = Rule(low=0.0, low_open=True)
 NON_NEGATIVE = Rule(low=0.0)
 AT_LEAST_ONE = Rule(low=1)
 UNIT = Rule(low=0.0, high=1.0)  # [0, 1]
 UNIT_OPEN_LOW = Rule(low=0.0, low_open=True, high=1.0)  # (0, 1]
-IMAGE_SIZE = Rule(low=1, high=MAX_IMAGE_SIZE)
-ENV_OPTION_RULES: dict[str, Rule] = {"width": IMAGE_SIZE, "height": IMAGE_SIZE, "yaw_torque_nm": POSITIVE}
+ENV_OPTION_RULES: dict[str, Rule] = {
+    "width": Rule(low=1, high=OFFSCREEN_SIZE_PX[0]),
+    "height": Rule(low=1, high=OFFSCREEN_SIZE_PX[1]),
+    "yaw_torque_nm": POSITIVE,
+}
 # Ranges of the algorithms' constructor arguments that a config may set (numbers; None where SB3's default is None
 # passes untouched). SB3 takes learning-rate schedules too, which YAML cannot write.
 ALGORITHM_RULES: dict[str, Rule] = {
@@ -412,7 +416,7 @@ def _check_env_kwargs(kwargs: dict, task: type) -> None:
 def check_env_options(options: dict) -> None:
     """Check the env's own options (keys of :data:`ENV_OPTIONS`; the task's are checked by the task): their types,
     ``action_mode`` and ``render_mode`` by name, ``axes`` a non-empty list of distinct pose fields, ``width`` and
-    ``height`` 1 to MAX_IMAGE_SIZE pixels, ``motion_limits`` numbers for :meth:`MotionLimits.from_mapping` (and its
+    ``height`` 1 to the model's offscreen buffer (OFFSCREEN_SIZE_PX), ``motion_limits`` numbers for :meth:`MotionLimits.from_mapping` (and its
     range check), ``yaw_torque_nm`` positive. None means the env's default. The env constructor and the config both
     call this. OptionError (a ValueError) naming the option, what was given and what is allowed; TypeError for an
     unknown option."""
@@ -424,6 +428,7 @@ def check_env_options(options: dict) -> None:
     if unknown:
         raise TypeError(f"no env option {unknown}; environment options: {list(ENV_OPTIONS)}")
     for key, value in options.items():
+        value = value.item() if isinstance(value, np.generic) else value  # NumPy scalars from users' code
         problem = _type_problem(value, ENV_OPTIONS[key])
         if problem:
             raise OptionError(key, problem)

@@ -34,7 +34,8 @@ TEMPORARY_PREFIX = ".tmp-"  # folders being written; never read, removed on the 
 # The entries of the ``data`` JSON that SB3 (2.9) writes for PPO, SAC, TD3 and TQC (all set at construction, none
 # during learning). ``load`` copies every entry onto the model, and some are not inert (a string ``env`` is given
 # to ``gym.make``, which imports the module it names), so a zip with any other entry is refused.
-SB3_DATA_KEYS = frozenset("""
+SB3_DATA_KEYS = frozenset(
+    """
     _current_progress_remaining _episode_num _last_episode_starts _last_obs _last_original_obs _n_updates
     _num_timesteps_at_start _stats_window_size _total_timesteps action_noise action_space actor_batch_norm_stats
     actor_batch_norm_stats_target batch_norm_stats batch_norm_stats_target batch_size buffer_size clip_range
@@ -45,7 +46,8 @@ SB3_DATA_KEYS = frozenset("""
     sde_sample_freq seed start_time target_entropy target_kl target_noise_clip target_policy_noise
     target_update_interval tau tensorboard_log top_quantiles_to_drop_per_net train_freq use_sde use_sde_at_warmup
     verbose vf_coef
-""".split())
+""".split()
+)
 
 
 class UnsafeFileError(ValueError):

@@ -146,7 +146,7 @@ class RunError(RuntimeError):
     """A run folder that cannot be created, locked, written or resumed; the message says what to do."""
 
 
-class TrainingInterrupted(Exception):
+class TrainingInterrupted(Exception):  # noqa: N818  (a stop asked for, not an error)
     """Raised by :class:`CheckpointEveryCallback` at the first consistent point after a Ctrl-C."""
 
 
@@ -358,7 +358,9 @@ class SaveBestCallback(BaseCallback):
         self.run_dir = run_dir
 
     def _on_step(self) -> bool:
-        write_model_unit(self.model, self.run_dir, "best", {"kind": "best", "mean_reward": self.parent.best_mean_reward})
+        write_model_unit(
+            self.model, self.run_dir, "best", {"kind": "best", "mean_reward": self.parent.best_mean_reward}
+        )
         return True
 
 
@@ -403,7 +405,10 @@ class AtomicEvalCallback(EvalCallback):
 
 def _callbacks(config: TrainConfig, run_dir: Path, eval_env, stop: StopRequest, steps: int) -> CallbackList:
     on_policy = config.algorithm.name not in OFF_POLICY
-    callbacks = [CheckpointEveryCallback(run_dir, config.checkpoint_every_steps, stop, on_policy), TaskMetricsCallback()]
+    callbacks = [
+        CheckpointEveryCallback(run_dir, config.checkpoint_every_steps, stop, on_policy),
+        TaskMetricsCallback(),
+    ]
     if eval_env is not None:
         evaluation = AtomicEvalCallback(
             eval_env, n_eval_episodes=config.eval.episodes,
@@ -546,7 +551,9 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
     steps, unit = 0, None
     print(f"run folder: {run_dir}", flush=True)
     if resuming:
-        for leftover in persistence.remove_temporaries(run_dir / "checkpoints") + persistence.remove_temporaries(run_dir):
+        for leftover in persistence.remove_temporaries(run_dir / "checkpoints") + persistence.remove_temporaries(
+            run_dir
+        ):
             print(f"removed {leftover} (left by an interrupted save)", file=sys.stderr)
         needed = [p for p, on in (("replay_buffer", config.algorithm.name in OFF_POLICY),
                                   ("normalisation", config.env.normalize_observation or config.env.normalize_reward))
@@ -569,7 +576,11 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
         raise RunError(f"cannot write in the run folder {str(run_dir)!r}: {error.strerror or error}") from None
     seed = (config.seed + steps) % 2**32  # a resumed run draws new episodes, reproducibly
     venv = build_vec_env(config, seed, run_dir / "monitor", append=resuming)
-    eval_env = build_vec_env(config, (seed + 10_000) % 2**32, run_dir / "eval", 1, resuming) if config.eval.every_steps else None
+    eval_env = (
+        build_vec_env(config, (seed + 10_000) % 2**32, run_dir / "eval", 1, resuming)
+        if config.eval.every_steps
+        else None
+    )
     if config.env.normalize_observation or config.env.normalize_reward:
         statistics = None if unit is None else unit / persistence.NORMALISATION_FILE
         if statistics is not None and statistics.is_file():

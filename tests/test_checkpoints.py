@@ -209,7 +209,10 @@ class WritesAFile:
 
 
 def serialized(marker: Path) -> dict:
-    return {":type:": "<class 'object'>", ":serialized:": base64.b64encode(cloudpickle.dumps(WritesAFile(marker))).decode()}
+    return {
+        ":type:": "<class 'object'>",
+        ":serialized:": base64.b64encode(cloudpickle.dumps(WritesAFile(marker))).decode(),
+    }
 
 
 @pytest.fixture(scope="module")
@@ -254,10 +257,14 @@ def test_the_payload_is_live(tmp_path):
 def test_eval_never_unpickles_a_shared_run(shared_run, tmp_path):
     run_dir = shutil.copytree(shared_run, tmp_path / "run")
     marker = tmp_path / "ran"
+
     # Every pickled entry SB3 knows is replaced by a payload: each is rebuilt from the config instead, so the run
     # evaluates and the payload never runs.
-    rewrite_data(run_dir / "final/model.zip", lambda data: data.update(
-        {k: {**v, **serialized(marker)} for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v}))  # fmt: skip
+    def poison(data: dict) -> None:
+        pickled = [k for k, v in data.items() if isinstance(v, dict) and ":serialized:" in v]
+        data.update({k: {**data[k], **serialized(marker)} for k in pickled})
+
+    rewrite_data(run_dir / "final/model.zip", poison)
     shutil.rmtree(run_dir / "best", ignore_errors=True)
     result = evaluate(run_dir, tmp_path)
     assert result.returncode == 0, result.stderr[-2000:]

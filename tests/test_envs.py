@@ -224,11 +224,16 @@ def test_a_cube_knocked_off_the_layout_ends_the_episode():
     # beyond the edge nothing holds it: it falls, 4.6 cm to one edge below the tiles in 97 ms (about 3 steps).
     sim.place_cube((0.02, 0.02, 0.03))
     sim.data.qvel[sim.model.jnt_dofadr[sim.model.joint("cube0/cube").id]] = -0.5
-    for _ in range(10):
-        _, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape, np.float32))
+    for steps in range(1, 11):  # noqa: B007  (read after the loop)
+        _, reward, terminated, truncated, info = env.step(np.zeros(env.action_space.shape, np.float32))
         if terminated or truncated:
             break
+        assert info["reward_object_off_layout"] == 0.0
     assert terminated and not truncated and info["termination_reason"] == "object_off_layout"
+    # Ending the episode must not pay: it is charged the worst the 250 - steps left could pay. Worked by hand for
+    # the default dense PickPlace: 7 collision kinds x 1 + workspace 0.2 + distance 1 + reach 0.5 = 8.7 per step.
+    assert info["reward_object_off_layout"] == pytest.approx(-(250 - steps) * 8.7)
+    assert reward <= info["reward_object_off_layout"]
     position = sim.cube_pose()[0]
     assert position[2] < -0.016 and position[0] > -0.2  # below the tiles, not yet far out
     assert sim.time_s <= 5 * env.unwrapped.control_period_s

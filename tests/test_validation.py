@@ -168,7 +168,7 @@ def test_env_option_table_matches_the_env_constructor():
 
 def test_env_defaults_and_edges_pass():
     check_env_options(DEFAULTS)
-    edges = {"axes": ("x", "finger_opening"), "width": 1, "height": 8192, "yaw_torque_nm": 1e-3}
+    edges = {"axes": ("x", "finger_opening"), "width": 1, "height": 960, "yaw_torque_nm": 1e-3}
     check_env_options({**edges, "motion_limits": {"speed_m_s": 0.5}, "render_mode": "rgb_array"})
     check_env_options({"action_mode": "movers", "axes": list(POSE_FIELDS)})
 
@@ -176,8 +176,8 @@ def test_env_defaults_and_edges_pass():
 @pytest.mark.parametrize(
     "name, value, option_name, allowed",
     [
-        ("width", 0, "width", "in [1, 8192]"),
-        ("height", 10_000, "height", "in [1, 8192]"),
+        ("width", 0, "width", "in [1, 1280]"),
+        ("height", 961, "height", "in [1, 960]"),
         ("width", True, "width", "expected int"),
         ("width", 480.0, "width", "expected int"),
         ("yaw_torque_nm", math.nan, "yaw_torque_nm", "greater than 0"),
@@ -254,7 +254,7 @@ def test_env_options_refuse_bad_values(name, value, option_name, allowed):
         (["algorithm.action_noise_std=-0.1"], "algorithm.action_noise_std", "-0.1", "at least 0"),
         (["env.kwargs.w_success=.nan"], "env.kwargs.w_success", "nan", "finite"),
         (["env.kwargs.tolerance_m=-0.01"], "env.kwargs.tolerance_m", "-0.01", "greater than 0"),
-        (["env.kwargs.width=0"], "env.kwargs.width", "0", "in [1, 8192]"),
+        (["env.kwargs.width=0"], "env.kwargs.width", "0", "in [1, 1280]"),
         (["env.kwargs.axes=[x, x]"], "env.kwargs.axes", "['x', 'x']", "at most once"),
         (
             ["env.kwargs.motion_limits={speed_m_s: fast}"],
@@ -416,3 +416,9 @@ def test_train_cli_reports_a_bad_file_without_a_traceback(tmp_path):
                             cwd=ROOT, capture_output=True, text=True, timeout=300)  # fmt: skip
     assert result.returncode == 2 and "is not UTF-8 text" in result.stderr, result.stderr[-2000:]
     assert "Traceback" not in result.stderr and not (tmp_path / "runs").exists()
+
+
+def test_numpy_scalars_from_users_code_are_env_options_too():
+    check_env_options({"width": np.int64(480), "height": np.int32(360), "yaw_torque_nm": np.float32(4.0)})
+    with pytest.raises(OptionError, match="expected int"):
+        check_env_options({"width": np.float64(480.0)})

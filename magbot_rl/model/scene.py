@@ -30,6 +30,7 @@ from magbot_rl.model.layout import TileLayout, squares_overlap
 
 ASSETS = Path(__file__).parent.parent / "assets"
 PHYSICS_TIMESTEP_S = 0.001  # the XPlanar control cycle
+OFFSCREEN_SIZE_PX = (1280, 960)  # width, height of the offscreen buffer: the largest image an env renders
 MOVER_JOINTS = ("x", "y", "z", "alpha", "beta", "gamma")
 # Highest centre an object may have (m), far above anything the MagBot reaches (its gripper z stays below 0.42 m).
 OBJECT_MAX_HEIGHT_M = 1.0
@@ -309,8 +310,7 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
     # Bad physics must not silently restart the scene (time included): the simulation counts MuJoCo's warnings
     # and the env ends the episode on them.
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
-    spec.visual.global_.offwidth = 1280
-    spec.visual.global_.offheight = 960
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = OFFSCREEN_SIZE_PX
     size_x, size_y = config.layout.size_m
     centre = np.array([size_x / 2, size_y / 2, 0.0])
     spec.worldbody.add_light(pos=[size_x / 2, size_y / 2, 2.5], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8])

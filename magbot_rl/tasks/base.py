@@ -28,6 +28,7 @@ from magbot_rl.sim.simulation import TRACKING_MARGIN_M, Simulation
 
 SAFE_MOVER_SIZE_M = MOVER.mover_size_m + 2 * TRACKING_MARGIN_M
 COLLISION_KINDS = Collisions.kinds()
+MOVER_SPEED_RANGE_M_S = (0.05, 2.0)  # speeds the tasks allow for the movers they drive themselves (traffic)
 
 
 @dataclass(frozen=True)
@@ -123,10 +124,22 @@ def is_finite(value: Any) -> bool:
         return False
 
 
-def option(default: Any, **rule: Any) -> Any:
-    """A task config field with a default and its :class:`Rule` (``option(0.01, low=0.0, low_open=True)``); an
-    unknown rule key is a TypeError when the module is imported."""
+def option(default: Any, within: tuple[float, float] | None = None, **rule: Any) -> Any:
+    """A task config field with a default and its :class:`Rule` (``option(0.01, low=0.0, low_open=True)``;
+    ``within=(low, high)`` for a range the task also states elsewhere); an unknown rule key is a TypeError when the
+    module is imported."""
+    if within is not None:
+        rule = {"low": within[0], "high": within[1], **rule}
     return field(default=default, metadata={"rule": Rule(**rule)})
+
+
+class TaskConfig:
+    """Base of the tasks' frozen config dataclasses: a config checks its fields with :func:`check_option` however
+    it is made (from YAML, by an env, by hand), and keeps them in the fields' types (a list pair as a tuple)."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, check_option(type(self), f.name, getattr(self, f.name)))
 
 
 def check_option(config_type: type, name: str, value: Any, owner: str = "") -> Any:
@@ -159,7 +172,8 @@ def check_option(config_type: type, name: str, value: Any, owner: str = "") -> A
         value = float(value)
     elif isinstance(default, tuple):
         size = len(default)
-        if not isinstance(value, list | tuple | np.ndarray) or len(value) != size or not all(map(is_number, value)):
+        if (not isinstance(value, list | tuple | np.ndarray) or np.ndim(value) != 1 or len(value) != size
+                or not all(map(is_number, value))):  # fmt: skip
             raise fail(f"expected a list of {size} numbers, {got}")
         if not all(map(is_finite, value)):
             raise fail(f"must be finite numbers, {got}")
@@ -187,6 +201,11 @@ def rotation_6d(quat: np.ndarray) -> np.ndarray:
     )  # fmt: skip
 
 
+def term_floor(weight: float, low: float, high: float) -> float:
+    """The lowest value of a reward term ``weight * x`` with ``x`` in ``[low, high]``."""
+    return min(weight * low, weight * high)
+
+
 def up_vector(quat: np.ndarray) -> np.ndarray:
     """The body z axis (red half's direction for the cube) in the world frame ``(3,)``."""
     w, x, y, z = quat / np.linalg.norm(quat)
@@ -210,9 +229,10 @@ class Task:
         unknown = sorted(set(options) - fields)
         if unknown:
             raise TypeError(f"{self.name} has no option {unknown}; task options: {sorted(fields)}")
-        # Types and ranges from the config's fields (check_option), the same checks as a training config's.
-        checked = {k: check_option(self.config_type, k, v, self.name) for k, v in options.items()}
-        self.config = self.config_type(**checked)
+        try:  # types and ranges from the config's fields (TaskConfig), the same checks as a training config's
+            self.config = self.config_type(**options)
+        except OptionError as error:
+            raise OptionError(error.option, error.reason, self.name) from None
         self.goal = np.zeros(self.goal_size)
 
     def scene(self) -> SceneConfig:
@@ -272,6 +292,12 @@ class Task:
         terms = {f"collision_{kind}": p for kind, p in zip(COLLISION_KINDS, penalties)}
         terms["workspace"] = float(self.config.w_workspace * rewards.workspace(projection, 0.01))
         return terms
+
+    def min_step_reward(self) -> float:
+        """The lowest reward one step can pay, every term at its bound (<= 0). An episode that ends because the
+        task's object left the layout is charged this for each step it had left, so that losing the object never
+        pays better than trying (it would, with rewards below 0, were the episode simply to end)."""
+        return -(len(COLLISION_KINDS) * abs(self.config.w_collision) + abs(self.config.w_workspace))
 
     def released(self, sim: Simulation) -> bool:
         """Whether the gripper holds nothing (no pad touches a cube); stored per step as ``info["released"]``."""

@@ -12,11 +12,23 @@ from magbot_rl.model.constants import CUBE_HALF_M, GEOMETRY
 from magbot_rl.model.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import POSE_OPTION_DOC, ResetOption, Task, option, rotation_6d, up_vector
+from magbot_rl.tasks.base import (
+    POSE_OPTION_DOC,
+    ResetOption,
+    Task,
+    TaskConfig,
+    option,
+    rotation_6d,
+    term_floor,
+    up_vector,
+)
+
+PEDESTAL_X_RANGE_M = (0.33, 0.63)  # where the episodes draw the pedestals (start and goal, either side)
+MIN_PEDESTAL_GAP_M = 0.10  # closest pinned pedestals: the gripper fits between them
 
 
 @dataclass(frozen=True)
-class PickPlaceConfig:
+class PickPlaceConfig(TaskConfig):
     """MagBot/PickPlace-v0: move the cube from one pedestal to another of a different height and x offset."""
 
     flip: bool = False  # the paper's simulation task: the cube must end with its white side up
@@ -29,7 +41,7 @@ class PickPlaceConfig:
     # Range of the goal pedestal's x offset (either side), low <= high: at least MIN_PEDESTAL_GAP_M (the gripper
     # fits between the pedestals), at most 0.22 m, which keeps the goal of a cube drawn 0.35-0.41 m (or 0.55-0.61 m)
     # inside PEDESTAL_X_RANGE_M.
-    goal_offset_x_m: tuple[float, float] = option((0.15, 0.22), low=0.10, high=0.22, ordered=True)
+    goal_offset_x_m: tuple[float, float] = option((0.15, 0.22), low=MIN_PEDESTAL_GAP_M, high=0.22, ordered=True)
     tolerance_m: float = option(0.015, low=0.0, low_open=True)  # success radius of the cube centre
     # Success tolerance of the cube's up axis (flip); at most pi, where its cosine stops falling.
     angle_tolerance_rad: float = option(0.35, low=0.0, low_open=True, high=math.pi)
@@ -46,8 +58,6 @@ class PickPlaceConfig:
 PEDESTAL_Y_M = 0.60  # both pedestals stand on this line; the MagBot grips sideways, facing +y
 GRIP_ABOVE_CENTRE_M = 0.001  # the gripper point sits this far above the cube centre, so the pads clear the pedestal
 HORIZONTAL = -np.pi / 2  # alpha of a gripper pointing along +y
-PEDESTAL_X_RANGE_M = (0.33, 0.63)  # where the episodes draw the pedestals (start and goal, either side)
-MIN_PEDESTAL_GAP_M = 0.10  # closest pinned pedestals: the gripper fits between them
 START_REDRAWS = 50  # tries at a gripper start that keeps the movers on the tiles
 
 
@@ -160,6 +170,15 @@ class PickPlaceTask(Task):
         if c.flip:
             ok &= (achieved[..., 3:] * desired[..., 3:]).sum(-1) >= np.cos(c.angle_tolerance_rad)
         return ok & np.asarray(released, dtype=bool)
+
+    def min_step_reward(self) -> float:
+        c = self.config
+        if c.sparse:
+            return super().min_step_reward() - 1.0
+        floors = [term_floor(c.w_distance, -1, 0), term_floor(c.w_reach, -1, 0), term_floor(c.w_success, 0, 1)]
+        if c.flip:
+            floors.append(term_floor(c.w_orientation, 0, 1))
+        return super().min_step_reward() + sum(floors)
 
     def step_terms(self, sim: Simulation, collisions: Collisions, projection: float) -> dict[str, float]:
         terms = super().step_terms(sim, collisions, projection)

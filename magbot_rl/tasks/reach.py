@@ -13,11 +13,11 @@ from magbot_rl.model.kinematics import sample_reachable_poses
 from magbot_rl.model.scene import SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import POSE_OPTION_DOC, ResetOption, Task, option
+from magbot_rl.tasks.base import POSE_OPTION_DOC, ResetOption, Task, TaskConfig, option
 
 
 @dataclass(frozen=True)
-class ReachConfig:
+class ReachConfig(TaskConfig):
     """MagBot/Reach-v0: bring the gripper to a sampled target."""
 
     orientation: bool = False  # also match the target's alpha, beta, gamma (as a 6D rotation)

@@ -12,18 +12,24 @@ from magbot_rl.model.layout import TileLayout
 from magbot_rl.model.scene import MagBotConfig, SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import ResetOption, Task, option
+from magbot_rl.tasks.base import MOVER_SPEED_RANGE_M_S, ResetOption, Task, TaskConfig, option
+
+ONCOMING_START_RANGE_S = (0.0, 24.0)  # when the oncoming mover may set off (s after the start)
 
 
 @dataclass(frozen=True)
-class SingleTrackConfig:
+class SingleTrackConfig(TaskConfig):
     """MagBot/SingleTrack-v0: pass from area A to area B through a corridor while a mover comes the other way."""
 
     # Corridor width: 1 tile (one at a time: someone waits) or 2 (pass side by side).
     corridor_tiles: int = option(1, choices=(1, 2))
     # Ranges (low <= high) the episodes draw from, inside the reset options' (0-24 s, 0.05-2 m/s).
-    oncoming_start_s: tuple[float, float] = option((0.0, 8.0), low=0.0, high=24.0, ordered=True)  # departure (s)
-    oncoming_speed_m_s: tuple[float, float] = option((0.3, 0.5), low=0.05, high=2.0, ordered=True)  # its speed (m/s)
+    oncoming_start_s: tuple[float, float] = option(
+        (0.0, 8.0), within=ONCOMING_START_RANGE_S, ordered=True
+    )  # departure (s)
+    oncoming_speed_m_s: tuple[float, float] = option(
+        (0.3, 0.5), within=MOVER_SPEED_RANGE_M_S, ordered=True
+    )  # its speed
     w_progress: float = 1.0  # weight of rewards.progress (platform x along the corridor, scale 0.02 m)
     w_success: float = 5.0  # weight of the success indicator
     w_collision: float = 1.0  # weight of rewards.collision, per kind
@@ -57,8 +63,9 @@ class SingleTrackTask(Task):
     max_episode_steps = 600
     reset_options = {
         "start_x_m": ResetOption("x of the gripper at the start (m), in area A", (), 0.33, 0.39),
-        "oncoming_start_s": ResetOption("when the oncoming mover sets off (s after the start)", (), 0.0, 24.0),
-        "oncoming_speed_m_s": ResetOption("speed of the oncoming mover (m/s)", (), 0.05, 2.0),
+        "oncoming_start_s": ResetOption("when the oncoming mover sets off (s after the start)", (),
+                                        *ONCOMING_START_RANGE_S),
+        "oncoming_speed_m_s": ResetOption("speed of the oncoming mover (m/s)", (), *MOVER_SPEED_RANGE_M_S),
     }  # fmt: skip
 
     def scene(self) -> SceneConfig:

@@ -11,16 +11,18 @@ from magbot_rl.model.layout import TileLayout
 from magbot_rl.model.scene import CubeConfig, MagBotConfig, SceneConfig
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks.base import ResetOption, Task, option, rotation_6d
+from magbot_rl.tasks.base import MOVER_SPEED_RANGE_M_S, ResetOption, Task, TaskConfig, option, rotation_6d, term_floor
 from magbot_rl.tasks.pick_place import HORIZONTAL
 
 
 @dataclass(frozen=True)
-class TransportConfig:
+class TransportConfig(TaskConfig):
     """MagBot/Transport-v0: carry the held cube in +y across two lanes of traffic to a goal beyond them."""
 
     # Range of the traffic movers' speeds, low <= high, inside the traffic_speed_m_s reset option's 0.05-2 m/s.
-    traffic_speed_m_s: tuple[float, float] = option((0.2, 0.35), low=0.05, high=2.0, ordered=True)
+    traffic_speed_m_s: tuple[float, float] = option(
+        (0.2, 0.35), low=MOVER_SPEED_RANGE_M_S[0], high=MOVER_SPEED_RANGE_M_S[1], ordered=True
+    )
     tolerance_m: float = option(0.02, low=0.0, low_open=True)  # success radius of the cube centre
     # Weight of rewards.progress: the step's decrease of the cube-to-goal distance, scale 0.02 m. A progress term
     # (not a per-step distance penalty) so that ending the episode early by a collision never pays.
@@ -59,7 +61,8 @@ class TransportTask(Task):
         "goal_x_m": ResetOption("x of the goal (m)", (), *TRANSPORT_X_RANGE_M),
         "traffic_phase_m": ResetOption("distance each traffic mover has travelled on its bouncing route at the start "
                                        "(m), one per lane", (2,), 0.0, 2 * TRAFFIC_SPAN_M),
-        "traffic_speed_m_s": ResetOption("speed of each traffic mover (m/s), one per lane", (2,), 0.05, 2.0),
+        "traffic_speed_m_s": ResetOption("speed of each traffic mover (m/s), one per lane", (2,),
+                                         *MOVER_SPEED_RANGE_M_S),
     }  # fmt: skip
 
     def scene(self) -> SceneConfig:
@@ -123,6 +126,11 @@ class TransportTask(Task):
 
     def _distance(self, sim: Simulation) -> float:
         return float(np.linalg.norm(self.goal - sim.cube_pose()[0]))
+
+    def min_step_reward(self) -> float:
+        c = self.config
+        floors = term_floor(c.w_progress, -1, 1) + term_floor(c.w_time, -1, -1) + term_floor(c.w_success, 0, 1)
+        return super().min_step_reward() + floors
 
     def step_terms(self, sim: Simulation, collisions: Collisions, projection: float) -> dict[str, float]:
         c = self.config
