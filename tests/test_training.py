@@ -179,7 +179,7 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tmp_path):
         ("env.kwargs.action_mode=joints", "config key 'env.kwargs.action_mode'"),
         ("algorithm.policy_kwargs.activation_fn=sigmoid", "algorithm.policy_kwargs.activation_fn"),
         ("algorithm.her={}", "config key 'algorithm.her': MagBot/Reach-v0 is not goal-conditioned"),
-        ("total_timesteps=0", "config key 'total_timesteps': must be at least 1"),
+        ("total_timesteps=0", "config key 'total_timesteps': must be finite and at least 1"),
         ("env.kwargs.motion_limits={yaw: 1}", "config key 'env.kwargs.motion_limits': 'yaw' is not allowed"),
         ("env.kwargs.yaw_torque_nm=strong", "config key 'env.kwargs.yaw_torque_nm': expected float"),
     ],

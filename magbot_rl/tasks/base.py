@@ -79,16 +79,16 @@ class Rule:
     ordered: bool = False  # a (low, high) pair: the first element at most the second
 
     def describe(self) -> str:
-        """What is allowed, in words: ``in (0, 1]``, ``at least 1``, ``one of [1, 2]``."""
+        """What is allowed, in words: ``finite and in (0, 1]``, ``finite and at least 1``, ``one of [1, 2]``."""
         if self.choices:
             text = f"one of {list(self.choices)}"
         elif self.low > -math.inf and self.high < math.inf:
             low, high = _number_text(self.low), _number_text(self.high)
-            text = f"in {'(' if self.low_open else '['}{low}, {high}{')' if self.high_open else ']'}"
+            text = f"finite and in {'(' if self.low_open else '['}{low}, {high}{')' if self.high_open else ']'}"
         elif self.low > -math.inf:
-            text = f"{'greater than' if self.low_open else 'at least'} {_number_text(self.low)}"
+            text = f"finite and {'greater than' if self.low_open else 'at least'} {_number_text(self.low)}"
         elif self.high < math.inf:
-            text = f"{'less than' if self.high_open else 'at most'} {_number_text(self.high)}"
+            text = f"finite and {'less than' if self.high_open else 'at most'} {_number_text(self.high)}"
         else:
             text = "a finite number"
         return text + "".join(f" or {value!r}" for value in self.also)
