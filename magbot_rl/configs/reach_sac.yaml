@@ -1,5 +1,6 @@
 # Reach with SAC (off-policy).
-# Budget: 30,000 env steps, 679 s on the 2-core CPU machine (with another training beside it).
+# Budget: 30,000 env steps, 1584 s on the 2-core CPU machine (three other trainings beside it; 679 s with one).
+# Committed as docs/results/reach_sac.
 # Result: 100 % success in evaluation from 20,000 steps on; eval.py on the run (its best model): 99 % over 100
 # deterministic episodes (95 % CI 94.6 to 99.8 %). SAC needs about 3x PPO's wall time here: a gradient step per env step.
 env:
