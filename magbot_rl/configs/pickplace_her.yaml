@@ -1,7 +1,7 @@
 # PickPlace (the cube from one pedestal to the other) with TQC and HER, dense reward.
-# Budget: 40,000 env steps (160 episodes), 1984 s on the 2-core CPU machine (with another training beside it).
+# Budget: 40,000 env steps (160 episodes), 2920 s on the 2-core CPU machine (three other trainings beside it).
 # Result: not learned in this budget: 0 % success in every evaluation and 0 % over 50 deterministic episodes of
-# eval.py, which move away from the cube (the scripted expert: 100 %). Pick-and-place with HER usually needs 10^5 to 10^6 steps; untested here.
+# eval.py (committed as docs/results/pickplace_her; the scripted expert: 100 %). Pick-and-place with HER usually needs 10^5 to 10^6 steps; untested here.
 env:
   id: MagBot/PickPlace-v0
   kwargs: {action_mode: gripper}
