@@ -416,10 +416,10 @@ def _check_env_kwargs(kwargs: dict, task: type) -> None:
 def check_env_options(options: dict) -> None:
     """Check the env's own options (keys of :data:`ENV_OPTIONS`; the task's are checked by the task): their types,
     ``action_mode`` and ``render_mode`` by name, ``axes`` a non-empty list of distinct pose fields, ``width`` and
-    ``height`` 1 to the model's offscreen buffer (OFFSCREEN_SIZE_PX), ``motion_limits`` numbers for :meth:`MotionLimits.from_mapping` (and its
-    range check), ``yaw_torque_nm`` positive. None means the env's default. The env constructor and the config both
-    call this. OptionError (a ValueError) naming the option, what was given and what is allowed; TypeError for an
-    unknown option."""
+    ``height`` 1 to the model's offscreen buffer (OFFSCREEN_SIZE_PX), ``motion_limits`` numbers for
+    :meth:`MotionLimits.from_mapping` (and its range check), ``yaw_torque_nm`` positive. None means the env's
+    default. The env constructor and the config both call this. OptionError (a ValueError) naming the option, what
+    was given and what is allowed; TypeError for an unknown option."""
     from magbot_rl.control.action_maps import ACTION_MODES
     from magbot_rl.control.planner import MotionLimits
     from magbot_rl.model.kinematics import POSE_FIELDS

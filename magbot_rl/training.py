@@ -506,7 +506,7 @@ def _set_aside_newer(run_dir: Path, steps: int) -> None:
         print(f"moved {unit} aside to {target} (newer than the checkpoint resumed from)", file=sys.stderr)
 
 
-def load_for_training(config: TrainConfig, unit: Path, venv, run_dir: Path):
+def load_for_training(config: TrainConfig, unit: Path, manifest: dict, venv, run_dir: Path):
     """An SB3 model from a checkpoint unit, rebuilt without unpickling its zip; the replay buffer (a pickle this
     run wrote itself) is read where the unit has one."""
     rebuilt = persistence.rebuilt_entries(
@@ -519,8 +519,7 @@ def load_for_training(config: TrainConfig, unit: Path, venv, run_dir: Path):
         model.replay_buffer_kwargs = her_buffer_kwargs(config)
     if config.algorithm.action_noise_std:
         model.action_noise = action_noise(config, venv)
-    listed = persistence.read_manifest(unit, verify=False)["files"]
-    if config.algorithm.name in OFF_POLICY and persistence.REPLAY_BUFFER_FILE in listed:
+    if config.algorithm.name in OFF_POLICY and persistence.REPLAY_BUFFER_FILE in manifest["files"]:
         model.load_replay_buffer(unit / persistence.REPLAY_BUFFER_FILE)
     return model
 
@@ -594,7 +593,7 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
     if unit is None:
         model = build_model(config, venv, run_dir)
     else:
-        model = load_for_training(config, unit, venv, run_dir)
+        model = load_for_training(config, unit, manifest, venv, run_dir)
         model.set_random_seed(seed)
         buffered = replay_transitions(model)
         print(f"resuming from {unit} (step {steps}" + ("" if buffered is None else
