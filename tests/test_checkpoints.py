@@ -40,6 +40,24 @@ def only_run(root: Path) -> Path:
     return run_dir
 
 
+def checkpoint_folder(root: Path) -> Path | None:
+    """`<root>/<config>/<run>/checkpoints` once the training made it (a listing that never enters a folder
+    the training may rename or remove meanwhile)."""
+    found = [run / "checkpoints" for config in root.iterdir() if config.is_dir() for run in config.iterdir()]
+    return found[0] if found and found[0].is_dir() else None
+
+
+def buffers_being_written(folder: Path) -> list[Path]:
+    """Replay buffers inside the temporary folders of saves in progress; a folder sealed or removed between
+    the listing and the check is simply not counted."""
+    try:
+        names = os.listdir(folder)
+    except FileNotFoundError:
+        return []
+    candidates = [folder / name / "replay_buffer.pkl" for name in names if name.startswith(".tmp-")]
+    return [path for path in candidates if path.exists()]
+
+
 def monitor_steps(run_dir: Path) -> int:
     """Env steps of the training episodes logged in the run's monitor files."""
     total = 0
@@ -63,11 +81,12 @@ def test_a_fault_while_the_replay_buffer_is_written_loses_nothing(tmp_path, faul
     deadline = time.time() + 400
     try:
         while time.time() < deadline and process.poll() is None:
-            if list(tmp_path.rglob("checkpoints/100_steps/manifest.json")):
+            folder = checkpoint_folder(tmp_path)
+            if folder is not None and (folder / "100_steps/manifest.json").exists():
                 if fault == "second ctrl-c" and not asked_to_stop:
                     process.send_signal(signal.SIGINT)  # the first: stop and save
                     asked_to_stop = True
-                partial = list(tmp_path.rglob("checkpoints/.tmp-*/replay_buffer.pkl"))
+                partial = buffers_being_written(folder)
                 if partial:
                     process.send_signal(signal.SIGKILL if fault == "kill" else signal.SIGINT)
                     inside = partial[0].exists()  # the half-written save was still there
