@@ -12,13 +12,12 @@ from __future__ import annotations
 import dataclasses
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
 from magbot_rl.config import ENV_OPTIONS, check_env_options
 from magbot_rl.control.action_maps import make_action_map
 from magbot_rl.control.planner import MotionLimits
-from magbot_rl.rendering import HumanViewer
+from magbot_rl.rendering import SceneView
 from magbot_rl.sim.simulation import Simulation
 from magbot_rl.tasks import TASKS
 
@@ -73,7 +72,8 @@ class MagBotEnv(gym.Env):
         self.action_mode = action_mode
         self.axes = tuple(axes) if axes is not None else self.task.default_axes
         self.action_map = make_action_map(action_mode, self.axes, self.task.needs_mode_switch)
-        self.render_mode, self._size = render_mode, (height, width)
+        self.render_mode = render_mode
+        self._view = SceneView(render_mode, width, height, self.metadata["render_fps"])
         scene = self.task.scene()
         if yaw_torque_nm is not None:
             scene = dataclasses.replace(scene, mover_yaw_torque_nm=float(yaw_torque_nm))
@@ -92,8 +92,6 @@ class MagBotEnv(gym.Env):
             )
         else:
             self.observation_space = observation
-        self._renderer: mujoco.Renderer | None = None
-        self._viewer: HumanViewer | None = None
         self._steps = 0
 
     @property
@@ -171,24 +169,10 @@ class MagBotEnv(gym.Env):
 
     # ------------------------------------------------------------------ rendering
     def render(self):
-        if self.render_mode == "rgb_array":
-            if self._renderer is None:
-                self._renderer = mujoco.Renderer(self.sim.model, *self._size)
-            self._renderer.update_scene(self.sim.data, camera="overview")
-            return self._renderer.render()
-        if self.render_mode == "human":  # a window in real time; DisplayUnavailableError without a display
-            if self._viewer is None:
-                self._viewer = HumanViewer(self.sim.model, self.sim.data, fps=self.metadata["render_fps"])
-            self._viewer.sync()
-        return None
+        return self._view.render(self.sim.model, self.sim.data)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        self._view.close()
 
 
 class MagBotGoalEnv(MagBotEnv):

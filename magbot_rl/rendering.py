@@ -149,3 +149,37 @@ class HumanViewer:
         for thread in self._threads:
             thread.join(CLOSE_TIMEOUT_S)
         atexit.unregister(self.close)
+
+
+class SceneView:
+    """What an env renders with: offscreen frames from the "overview" camera (``"rgb_array"``) or the human viewer
+    in real time (``"human"``), opened on first use; one for the Gymnasium and the PettingZoo envs."""
+
+    def __init__(self, render_mode: str | None, width_px: int, height_px: int, fps: float) -> None:
+        self.render_mode, self._size, self._fps = render_mode, (height_px, width_px), fps
+        self._renderer = None
+        self._viewer: HumanViewer | None = None
+
+    def render(self, model, data):
+        """An ``(height, width, 3)`` uint8 frame (``"rgb_array"``), else None after showing the state (``"human"``:
+        DisplayUnavailableError without a display)."""
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                import mujoco
+
+                self._renderer = mujoco.Renderer(model, *self._size)
+            self._renderer.update_scene(data, camera="overview")
+            return self._renderer.render()
+        if self.render_mode == "human":
+            if self._viewer is None:
+                self._viewer = HumanViewer(model, data, fps=self._fps)
+            self._viewer.sync()
+        return None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
