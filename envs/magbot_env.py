@@ -18,8 +18,10 @@ from magbot_rl.config import ENV_OPTIONS, check_env_options
 from magbot_rl.control.action_maps import make_action_map
 from magbot_rl.control.planner import MotionLimits
 from magbot_rl.rendering import SceneView
+from magbot_rl.robot import CommandReport
+from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
-from magbot_rl.tasks import TASKS
+from magbot_rl.tasks import TASKS, Task
 
 
 def episode_end(
@@ -37,6 +39,48 @@ def episode_end(
         if ended:
             return True, False, reason, None
     return False, False, None, None
+
+
+def step_outcome(
+    task: Task,
+    sim: Simulation,
+    report: CommandReport,
+    collisions: Collisions,
+    steps: int,
+    achieved: np.ndarray,
+    desired: np.ndarray,
+) -> tuple[float, bool, bool, dict]:
+    """``reward, terminated, truncated, info`` of a step of MagBot 0 doing ``task``, once ``sim`` has stepped.
+
+    ``report``: what became of the step's command; ``steps``: steps since reset, this one included; ``achieved``
+    and ``desired``: the goals ``(k,)`` the success and the goal terms are computed from. The one assembly of the
+    task's terms, success and episode end: the Gymnasium env and the PettingZoo movers env both call it, so their
+    rewards and infos are the same. The reward is the sum of the info's ``reward_<term>`` values.
+    """
+    info = {f"reward_{k}": v for k, v in task.step_terms(sim, collisions, report.projection).items()}
+    info["released"] = task.released(sim)
+    info["projection"] = report.projection
+    info["command_refused"] = report.refused
+    info["mode_refused"] = report.mode_refused
+    info["strain_m"] = report.strain_m
+    info["collisions"] = collisions.counts()
+    info["single_track"] = sim.magbots[0].single_track()
+    # The step's one success: the reward, the termination and info all read it.
+    success = task.success(achieved[None], desired[None], np.array([info["released"]]))
+    goal_terms = task.goal_terms(achieved[None], desired[None], success)
+    info.update({f"reward_{k}": float(v[0]) for k, v in goal_terms.items()})
+    info["is_success"] = bool(success[0])
+    info["warnings"] = sim.warnings()  # since reset: an instability is reported until the episode ends
+    collided = bool(collisions) and task.config.terminate_on_collision
+    terminated, truncated, info["termination_reason"], info["truncation_reason"] = episode_end(
+        info["is_success"], collided, bool(sim.cubes_off_layout()), info["warnings"]
+    )
+    # Losing the object is charged the worst the steps left could have paid: it never beats trying.
+    steps_left = task.max_episode_steps - steps
+    lost = info["termination_reason"] == "object_off_layout"
+    info["reward_object_off_layout"] = steps_left * task.min_step_reward() if lost else 0.0
+    reward = float(sum(v for k, v in info.items() if k.startswith("reward_")))
+    return reward, terminated, truncated, info
 
 
 class MagBotEnv(gym.Env):
@@ -134,31 +178,11 @@ class MagBotEnv(gym.Env):
         self.task.before_step(self.sim, self._steps)
         collisions = self.sim.step()
         self._steps += 1
-        info = {f"reward_{k}": v for k, v in self.task.step_terms(self.sim, collisions, report.projection).items()}
-        info["released"] = self.task.released(self.sim)
-        info["projection"] = report.projection
-        info["command_refused"] = report.refused
-        info["mode_refused"] = report.mode_refused
-        info["strain_m"] = report.strain_m
-        info["collisions"] = collisions.counts()
-        info["single_track"] = self.magbot.single_track()
         observation = self._observe()
         achieved, desired = self._goals(observation)
-        # The step's one success: the reward, the termination and info all read it.
-        success = self.task.success(achieved[None], desired[None], np.array([info["released"]]))
-        goal_terms = self.task.goal_terms(achieved[None], desired[None], success)
-        info.update({f"reward_{k}": float(v[0]) for k, v in goal_terms.items()})
-        info["is_success"] = bool(success[0])
-        info["warnings"] = self.sim.warnings()  # since reset: an instability is reported until the episode ends
-        collided = bool(collisions) and self.task.config.terminate_on_collision
-        terminated, truncated, info["termination_reason"], info["truncation_reason"] = episode_end(
-            info["is_success"], collided, bool(self.sim.cubes_off_layout()), info["warnings"]
+        reward, terminated, truncated, info = step_outcome(
+            self.task, self.sim, report, collisions, self._steps, achieved, desired
         )
-        # Losing the object is charged the worst the steps left could have paid: it never beats trying.
-        steps_left = self.task.max_episode_steps - self._steps
-        lost = info["termination_reason"] == "object_off_layout"
-        info["reward_object_off_layout"] = steps_left * self.task.min_step_reward() if lost else 0.0
-        reward = float(sum(v for k, v in info.items() if k.startswith("reward_")))
         if self.render_mode == "human":
             self.render()
         return observation, reward, terminated, truncated, info
