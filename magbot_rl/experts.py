@@ -213,3 +213,19 @@ EXPERTS = {
 def expert_for(env):
     """The scripted expert of an environment made with ``gymnasium.make``."""
     return EXPERTS[env.unwrapped.task.name](env)
+
+
+class MoverTeamExpert:
+    """The three agents of a movers-as-agents env (``envs.magbot_movers_v0``) driven by their task's expert: its
+    ``(9,)`` mover action split into each live agent's ``(3,)`` (the env exposes what the experts read)."""
+
+    def __init__(self, env) -> None:
+        self.env = env.unwrapped
+        self.expert = EXPERTS[self.env.task.name](self.env)
+
+    def reset(self) -> None:
+        self.expert.reset()
+
+    def __call__(self, observations) -> dict[str, np.ndarray]:
+        action = self.expert(None).reshape(3, 3)
+        return {agent: action[self.env.possible_agents.index(agent)] for agent in self.env.agents}
