@@ -45,14 +45,15 @@ class MagBotMoversEnv(MagBotParallelEnv):
     ``MOVER_STEP``: 20 mm, 20 mm, 1 rad). Observation per agent ``(3 + 10 + 29 + task,)`` float32: a one-hot of
     the agent's index; its mover's commanded target minus measured in action steps (3), position relative to the
     mover 1-2 midpoint in the platform frame (m) and cos, sin of its yaw relative to the heading (4), planar
-    velocity (m/s, rad/s) (3); the MagBot's proprioception (29); the task's observation, and for goal-conditioned
-    tasks the goal. ``state()`` is the Gymnasium env's movers-mode observation (the goal appended).
+    velocity in the world frame (m/s, rad/s) (3); the MagBot's proprioception (29); the task's observation, and for
+    goal-conditioned tasks the goal. ``state()`` is the Gymnasium env's movers-mode observation (the goal appended).
 
     Reward per agent: the team's, the Gymnasium env's reward for the same step (its ``reward_<term>`` in every
     agent's info), plus ``reward_own_collision_<kind>`` (its mover's collisions, weighted by the task's
     ``w_collision``) and ``reward_own_strain`` (``w_strain`` times -tanh of its own proposal's strain over
     1 cm). All agents end together: when the task ends the episode (success, collision, object off the layout;
-    physics warnings truncate) or after ``max_cycles`` steps (default: the task's ``max_episode_steps``).
+    physics warnings truncate) or after ``max_cycles`` steps (default: the task's ``max_episode_steps``). The
+    success and goal terms read the goals unrounded, as ``MagBotEnv`` does (the HER variant rounds them to float32).
     """
 
     metadata = {**MagBotParallelEnv.metadata, "name": "magbot_movers_v0"}
