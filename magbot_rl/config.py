@@ -182,6 +182,9 @@ class TrainConfig:
     seed: int = 0  # 0 to 2**32 - 1
     device: str = "cpu"  # torch device: "cpu", "cuda", "cuda:N", "mps" or "auto" (CUDA if available, else CPU)
     torch_threads: int = 1  # CPU threads for torch; small MLPs gain nothing from more, parallel runs lose
+    # PettingZoo envs: which agents share a policy, {policy name: [agents]}; null: one policy for all the agents
+    # (parameter sharing). Steps and frequencies then count agent steps (one per agent and env step).
+    policies: dict | None = None
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -350,23 +353,28 @@ def apply_override(data: dict, override: str) -> dict:
 
 def _check_values(c: TrainConfig) -> None:
     """Checks beyond types: known env id and options, algorithm arguments, the ranges of VALUE_RULES."""
+    from magbot_rl.multiagent import PARALLEL_ENVS, is_parallel_env
     from magbot_rl.tasks import TASKS
 
-    ids = sorted(task.name for task in TASKS)  # each task's env id (registered by the envs package)
+    ids = sorted(task.name for task in TASKS) + list(PARALLEL_ENVS)  # Gym ids (the tasks'), then PettingZoo envs
     if c.env.id not in ids:
         raise ConfigError(f"config key 'env.id': unknown env id {c.env.id!r}; allowed: {ids}")
+    if is_parallel_env(c.env.id):
+        _check_values_common(c)
+        n_agents = _check_parallel_env(c)
+        if c.algorithm.policy is not None:
+            _choice("algorithm.policy", c.algorithm.policy, ("MlpPolicy",))
+        if c.algorithm.her is not None:
+            raise ConfigError(f"config key 'algorithm.her': {c.env.id} has no goal-conditioned observations for HER")
+        _check_algorithm_kwargs(c.algorithm, c.env.n_envs * n_agents)
+        _check_policy_kwargs(c.algorithm)
+        return
+    if c.policies is not None:
+        raise ConfigError(f"config key 'policies': {c.env.id} has one agent; 'policies' is for the PettingZoo envs "
+                          f"{list(PARALLEL_ENVS)}")  # fmt: skip
     task = next(task for task in TASKS if task.name == c.env.id)
     _check_env_kwargs(c.env.kwargs, task)
-    _choice("env.vec_env", c.env.vec_env, VEC_ENVS)
-    _choice("algorithm.name", c.algorithm.name, ALGORITHMS)
-    for path, rule in VALUE_RULES.items():
-        value = functools.reduce(getattr, path.split("."), c)
-        if value is not None:
-            _check_rule(path, value, rule)
-    if not DEVICE_PATTERN.fullmatch(c.device):
-        raise ConfigError(f"config key 'device': {c.device!r} is not allowed; allowed: {list(DEVICES)} (N a GPU index)")
-    if not c.name or c.name in (".", "..") or any(char in c.name for char in "/\\\0"):
-        raise ConfigError(f"config key 'name': {c.name!r} must be a folder name (it names runs/<name>/), no path")
+    _check_values_common(c)
     if c.algorithm.policy is not None:  # Dict observations need the multi-input policy, Box ones the MLP
         _choice(
             "algorithm.policy", c.algorithm.policy, ("MultiInputPolicy",) if task.goal_conditioned else ("MlpPolicy",)
@@ -388,6 +396,61 @@ def _check_values(c: TrainConfig) -> None:
             )
         _choice("algorithm.her.goal_selection_strategy", c.algorithm.her.get("goal_selection_strategy", "future"),
                 GOAL_STRATEGIES)  # fmt: skip
+
+
+def _check_values_common(c: TrainConfig) -> None:
+    """The checks of every config, whatever its env: vec_env, algorithm name, VALUE_RULES, device, name."""
+    _choice("env.vec_env", c.env.vec_env, VEC_ENVS)
+    _choice("algorithm.name", c.algorithm.name, ALGORITHMS)
+    for path, rule in VALUE_RULES.items():
+        value = functools.reduce(getattr, path.split("."), c)
+        if value is not None:
+            _check_rule(path, value, rule)
+    if not DEVICE_PATTERN.fullmatch(c.device):
+        raise ConfigError(f"config key 'device': {c.device!r} is not allowed; allowed: {list(DEVICES)} (N a GPU index)")
+    if not c.name or c.name in (".", "..") or any(char in c.name for char in "/\\\0"):
+        raise ConfigError(f"config key 'name': {c.name!r} must be a folder name (it names runs/<name>/), no path")
+
+
+def _check_parallel_env(c: TrainConfig) -> int:
+    """A PettingZoo env's kwargs, by making the env (its own checks, so that a config fails where the env would),
+    and ``policies``: every agent in exactly one group of agents with the same spaces. Only one group can be
+    trained yet (one shared policy); the agents of today's envs are all of one kind. Returns the number of agents."""
+    from magbot_rl.multiagent import make_parallel_env
+
+    if "render_mode" in c.env.kwargs:
+        raise ConfigError("config key 'env.kwargs.render_mode': training renders nothing; eval.py renders videos")
+    try:
+        env = make_parallel_env(c.env.id, dict(c.env.kwargs))
+    except (TypeError, ValueError) as error:
+        raise ConfigError(f"config key 'env.kwargs' of {c.env.id}: {error}") from None
+    try:
+        agents = list(env.possible_agents)
+        spaces = {a: (env.observation_space(a), env.action_space(a)) for a in agents}
+    finally:
+        env.close()
+    groups = {"shared": agents} if c.policies is None else c.policies
+    for name, members in groups.items():
+        where = f"policies.{name}"
+        if not isinstance(members, list) or not members or not all(isinstance(a, str) for a in members):
+            raise ConfigError(f"config key '{where}': expected a non-empty list of agent names, got {members!r}")
+        unknown = [a for a in members if a not in agents]
+        if unknown:
+            raise ConfigError(f"config key '{where}': unknown agents {unknown}; the agents of {c.env.id}: {agents}")
+        if any(spaces[a] != spaces[members[0]] for a in members):
+            raise ConfigError(f"config key '{where}': agents sharing a policy need the same spaces")
+    listed = [a for members in groups.values() for a in members]
+    twice = sorted({a for a in listed if listed.count(a) > 1})
+    missing = [a for a in agents if a not in listed]
+    if twice or missing:
+        raise ConfigError(f"config key 'policies': every agent in exactly one group; "
+                          f"{f'given twice: {twice}' if twice else f'missing: {missing}'}")  # fmt: skip
+    if len(groups) > 1:
+        raise ConfigError(
+            f"config key 'policies': separate policies for groups of agents are not built yet; the agents of "
+            f"{c.env.id} are all of one kind: give one group with all of them {agents}, or leave 'policies' out"
+        )
+    return len(agents)
 
 
 def _choice(path: str, value: Any, allowed: tuple) -> None:

@@ -23,6 +23,7 @@ import yaml
 
 from magbot_rl import persistence
 from magbot_rl.config import ALGORITHMS, ConfigError, TrainConfig, config_from_dict
+from magbot_rl.multiagent import PARALLEL_ENVS, SHARED_TASK_ENVS, is_parallel_env, make_parallel_env, stacked
 from magbot_rl.tasks import COLLISION_KINDS, TASKS
 from magbot_rl.training import ENVS_MODULE, read_run_config
 
@@ -113,6 +114,104 @@ def summarize(records: list[Episode]) -> dict:
         "tracking_error_mean_mm": float(tracking.mean() * 1e3),
         "tracking_error_max_mm": float(tracking.max() * 1e3),
     }
+
+
+@dataclass
+class TeamEpisode:
+    """One episode of a PettingZoo env, per agent: success, return, collisions by kind (its own, while it acted)."""
+
+    success: dict[str, bool]
+    return_: dict[str, float]
+    collisions: dict[str, dict[str, int]]
+    length: int  # env steps until the last agent finished
+    time_s: float  # simulated
+
+
+def run_agent_episodes(env, act, episodes: int, seed: int, frames: list | None = None, video_episodes: int = 0,
+                       progress: bool = False) -> list[TeamEpisode]:  # fmt: skip
+    """:func:`run_episodes` for a PettingZoo parallel env: ``act(observations) -> actions`` (dicts by agent, for
+    the live agents), ``act.reset()`` (if it has one) at each start."""
+    from tqdm import tqdm
+
+    records = []
+    for episode in tqdm(range(episodes), desc="episodes", unit="ep", disable=None if progress else True,
+                        leave=False):  # fmt: skip
+        observations, _ = env.reset(seed=seed + episode)
+        if hasattr(act, "reset"):
+            act.reset()
+        agents = list(env.possible_agents)
+        record = TeamEpisode(dict.fromkeys(agents, False), dict.fromkeys(agents, 0.0),
+                             {a: dict.fromkeys(COLLISION_KINDS, 0) for a in agents}, 0, 0.0)  # fmt: skip
+        recording = frames is not None and episode < video_episodes
+        if recording:
+            frames.append(env.render())
+        while env.agents:
+            observations, rewards, _, _, infos = env.step(act(observations))
+            record.length += 1
+            for agent, info in infos.items():
+                record.return_[agent] += rewards[agent]
+                record.success[agent] = bool(info["is_success"])
+                for kind, count in info["collisions"].items():
+                    record.collisions[agent][kind] += count
+            if recording:
+                frames.append(env.render())
+        record.time_s = record.length * env.unwrapped.sim.control_period_s
+        records.append(record)
+    return records
+
+
+def summarize_agents(records: list[TeamEpisode], shared_task: bool) -> dict:
+    """Metrics of PettingZoo episodes: each agent's success rate, the team's (every agent successful; also with no
+    collision at all), returns per agent, collisions per episode by agent and kind, and the throughput: tasks done
+    (products delivered, passages made) per hour of all the simulated time, failures included. ``shared_task``: the
+    agents do one task together (a team success is one task), else each agent its own."""
+    n = len(records)
+    agents = list(records[0].success) if records else []
+    team = [all(r.success.values()) for r in records]
+    clean = [t and not any(any(c.values()) for c in r.collisions.values()) for t, r in zip(team, records)]
+    low, high = wilson_interval(sum(team), n)
+    clean_low, clean_high = wilson_interval(sum(clean), n)
+    total_s = float(sum(r.time_s for r in records))
+    done = sum(team) if shared_task else sum(sum(r.success.values()) for r in records)
+    team_times = [r.time_s for r, t in zip(records, team) if t]
+    return {
+        "episodes": n,
+        "agents": agents,
+        "team_success_rate": sum(team) / n if n else 0.0,
+        "team_success_rate_95ci": [low, high],
+        "team_success_without_collision_rate": sum(clean) / n if n else 0.0,
+        "team_success_without_collision_rate_95ci": [clean_low, clean_high],
+        "success_rate_by_agent": {a: float(np.mean([r.success[a] for r in records])) for a in agents},
+        "return_mean_by_agent": {a: float(np.mean([r.return_[a] for r in records])) for a in agents},
+        "collisions_per_episode_by_agent": {
+            a: {k: float(np.mean([r.collisions[a][k] for r in records])) for k in COLLISION_KINDS} for a in agents
+        },
+        "episode_length_mean": float(np.mean([r.length for r in records])) if n else 0.0,
+        "time_per_team_success_s": float(np.mean(team_times)) if team_times else None,
+        "simulated_time_s": total_s,
+        "tasks_per_hour": 3600.0 * done / total_s if total_s else 0.0,
+    }
+
+
+def format_agents_table(metrics: dict, title: str) -> str:
+    m = metrics
+    low, high = m["team_success_rate_95ci"]
+    clean_low, clean_high = m["team_success_without_collision_rate_95ci"]
+    rows = [
+        ("team success", f"{m['team_success_rate']:.3f}  (95 % CI {low:.3f} to {high:.3f}; every agent successful)"),
+        ("... and no collision", f"{m['team_success_without_collision_rate']:.3f}  "
+                                 f"(95 % CI {clean_low:.3f} to {clean_high:.3f})"),
+        ("episode length", f"{m['episode_length_mean']:.1f} steps"),
+        ("time per team success", "n/a (no success)" if m["time_per_team_success_s"] is None else
+         f"{m['time_per_team_success_s']:.2f} s simulated"),
+        ("throughput", f"{m['tasks_per_hour']:.0f} tasks/h (products delivered or passages made, per hour of all "
+                       f"{m['simulated_time_s']:.0f} s simulated, failures included)"),
+    ]  # fmt: skip
+    for agent in m["agents"]:
+        collisions = ", ".join(f"{k} {v:.2f}" for k, v in m["collisions_per_episode_by_agent"][agent].items() if v)
+        success, return_ = m["success_rate_by_agent"][agent], m["return_mean_by_agent"][agent]
+        rows.append((agent, f"success {success:.3f}, return {return_:.2f}, collisions/episode: {collisions or 'none'}"))
+    return "\n".join([title, *(f"  {name:24s} {value}" for name, value in rows)])
 
 
 def format_table(metrics: dict, title: str) -> str:
@@ -383,7 +482,9 @@ def evaluate_from_args(args) -> dict:
     config, checkpoint, run_dir = None, None, None
     if args.policy == "scripted":
         if args.env is None:
-            raise EvalError("--policy scripted needs --env, one of " + str([t.name for t in TASKS]))
+            raise EvalError(
+                "--policy scripted needs --env, one of " + str([t.name for t in TASKS] + list(PARALLEL_ENVS))
+            )
         env_id = args.env
     else:
         if args.checkpoint is None:
@@ -403,6 +504,8 @@ def evaluate_from_args(args) -> dict:
     if args.plot and run_dir is None:
         raise EvalError("--plot draws a training run's curves: give a run folder or a checkpoint inside one")
     config_from_dict({"env": {"id": env_id, "kwargs": env_kwargs}})  # the same checks as train.py's
+    if is_parallel_env(env_id):
+        return _evaluate_agents(args, env_id, env_kwargs, config, checkpoint, run_dir, outputs)
     env = gym.make(f"{ENVS_MODULE}:{env_id}", render_mode="rgb_array" if args.video else None, **env_kwargs)
     try:
         if args.policy == "scripted":
@@ -416,17 +519,69 @@ def evaluate_from_args(args) -> dict:
         mode = "" if args.policy == "scripted" else ", stochastic" if args.stochastic else ", deterministic"
         title = f"{env_id} {env_kwargs or ''} | {source} | {args.episodes} episodes from seed {args.seed}{mode}"
         print(format_table(metrics, title))
-        if outputs.get("json"):
-            report = {"env_id": env_id, "env_kwargs": env_kwargs, "policy": source, "seed": args.seed,
-                      "deterministic": not args.stochastic, **metrics}  # fmt: skip
-            persistence.write_atomic(outputs["json"], json.dumps(report, indent=2).encode())
-            print(f"metrics: {args.json}")
-        if args.video:
-            write_video(frames, Path(args.video), env.metadata["render_fps"])
-            print(f"video: {args.video} ({len(frames)} frames)")
-        if args.plot:
-            plot_run(run_dir, Path(args.plot))
-            print(f"plot: {args.plot}")
+        _write_outputs(args, outputs, env_id, env_kwargs, source, metrics, frames, env.metadata["render_fps"], run_dir)
     finally:
         env.close()
     return metrics
+
+
+class _AgentSpaces(gym.Env):
+    """A stand-in with the spaces of the agents a policy acts for, to load the policy of a PettingZoo run."""
+
+    def __init__(self, observation_space: gym.Space, action_space: gym.Space) -> None:
+        self.observation_space, self.action_space = observation_space, action_space
+
+
+PARALLEL_EXPERTS = {"magbot_movers_v0": ("magbot_rl.experts", "MoverTeamExpert"),
+                    "magbot_fleet_v0": ("magbot_rl.fleet_experts", "FleetExpert")}  # fmt: skip
+
+
+def parallel_expert_for(env):
+    """The scripted expert of a PettingZoo env: ``expert(observations) -> actions`` of the live agents."""
+    import importlib
+
+    module, name = PARALLEL_EXPERTS[env.metadata["name"]]
+    return getattr(importlib.import_module(module), name)(env)
+
+
+def _evaluate_agents(args, env_id: str, env_kwargs: dict, config, checkpoint, run_dir, outputs) -> dict:
+    """:func:`evaluate_from_args` for a PettingZoo env: one policy (or the expert) acts for every agent."""
+    env = make_parallel_env(env_id, {**env_kwargs, "render_mode": "rgb_array" if args.video else None})
+    try:
+        if args.policy == "scripted":
+            act, source = parallel_expert_for(env), "scripted expert"
+        else:
+            agents = list(env.possible_agents)
+            spaces = _AgentSpaces(env.observation_space(agents[0]), env.action_space(agents[0]))
+            policy = load_policy(checkpoint, spaces, not args.stochastic, config, args.trust_pickle)
+
+            def act(observations):
+                live = [a for a in agents if a in observations]
+                return dict(zip(live, policy(stacked(observations, live))))
+
+            source = str(args.checkpoint)
+        frames: list | None = [] if args.video else None
+        records = run_agent_episodes(env, act, args.episodes, args.seed, frames, args.video_episodes, progress=True)
+        metrics = summarize_agents(records, env_id in SHARED_TASK_ENVS)
+        mode = "" if args.policy == "scripted" else ", stochastic" if args.stochastic else ", deterministic"
+        title = f"{env_id} {env_kwargs or ''} | {source} | {args.episodes} episodes from seed {args.seed}{mode}"
+        print(format_agents_table(metrics, title))
+        _write_outputs(args, outputs, env_id, env_kwargs, source, metrics, frames, env.metadata["render_fps"], run_dir)
+    finally:
+        env.close()
+    return metrics
+
+
+def _write_outputs(args, outputs, env_id, env_kwargs, source, metrics, frames, fps, run_dir) -> None:
+    """The metrics JSON, the video and the learning curves that ``args`` ask for."""
+    if outputs.get("json"):
+        report = {"env_id": env_id, "env_kwargs": env_kwargs, "policy": source, "seed": args.seed,
+                  "deterministic": not args.stochastic, **metrics}  # fmt: skip
+        persistence.write_atomic(outputs["json"], json.dumps(report, indent=2).encode())
+        print(f"metrics: {args.json}")
+    if args.video:
+        write_video(frames, Path(args.video), fps)
+        print(f"video: {args.video} ({len(frames)} frames)")
+    if args.plot:
+        plot_run(run_dir, Path(args.plot))
+        print(f"plot: {args.plot}")

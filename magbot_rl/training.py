@@ -54,6 +54,7 @@ from magbot_rl.config import (
     config_from_dict,
     load_config,
 )
+from magbot_rl.multiagent import agent_vec_env, is_parallel_env, make_parallel_env
 
 CHECKPOINT_PATTERN = re.compile(r"(\d+)_steps")  # a checkpoint folder's name
 ENVS_MODULE = "envs"  # the package that registers the MagBot ids; gymnasium imports it by name on make
@@ -72,11 +73,35 @@ def make_env(env_id: str, kwargs: dict):
     return gym.make(f"{ENVS_MODULE}:{env_id}", **kwargs)
 
 
+def make_agents_env(env_id: str, kwargs: dict):
+    """One PettingZoo env (see :func:`make_env` on subprocess workers and Ctrl-C)."""
+    import multiprocessing
+
+    if multiprocessing.parent_process() is not None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return make_parallel_env(env_id, kwargs)
+
+
 def build_vec_env(config: TrainConfig, seed: int, monitor_dir: Path | None, n_envs: int | None = None,
                   append: bool = False):  # fmt: skip
     """The vectorised (and monitored) environments of a config, not yet normalised; ``append`` continues the
-    monitor files of a resumed run."""
+    monitor files of a resumed run. A PettingZoo env gives one slot per agent and copy
+    (:func:`~magbot_rl.multiagent.agent_vec_env`), monitored in one file, ``agents.monitor.csv``."""
     n_envs = config.env.n_envs if n_envs is None else n_envs
+    if is_parallel_env(config.env.id):
+        from stable_baselines3.common.monitor import ResultsWriter
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        factory = functools.partial(make_agents_env, config.env.id, dict(config.env.kwargs))
+        venv = agent_vec_env(factory, n_envs, n_envs if config.env.vec_env == "subproc" and n_envs > 1 else 0)
+        venv.seed(seed)
+        monitored = VecMonitor(venv, None, info_keywords=("is_success",))
+        if monitor_dir is not None:  # VecMonitor's own writer would empty the file of a resumed run
+            monitored.results_writer = ResultsWriter(
+                str(monitor_dir / "agents"), header={"t_start": monitored.t_start, "env_id": config.env.id},
+                extra_keys=("is_success",), override_existing=not append,
+            )  # fmt: skip
+        return monitored
     vec_env_cls = SubprocVecEnv if config.env.vec_env == "subproc" and n_envs > 1 else DummyVecEnv
     return make_vec_env(
         functools.partial(make_env, config.env.id, dict(config.env.kwargs)),
@@ -403,7 +428,9 @@ class AtomicEvalCallback(EvalCallback):
         persistence.write_atomic(path, buffer.getvalue())
 
 
-def _callbacks(config: TrainConfig, run_dir: Path, eval_env, stop: StopRequest, steps: int) -> CallbackList:
+def _callbacks(config: TrainConfig, run_dir: Path, eval_env, stop: StopRequest, steps: int,
+               n_slots: int) -> CallbackList:  # fmt: skip
+    """``n_slots``: the training vector env's slots (env copies, times agents for a PettingZoo env)."""
     on_policy = config.algorithm.name not in OFF_POLICY
     callbacks = [
         CheckpointEveryCallback(run_dir, config.checkpoint_every_steps, stop, on_policy),
@@ -412,11 +439,11 @@ def _callbacks(config: TrainConfig, run_dir: Path, eval_env, stop: StopRequest, 
     if eval_env is not None:
         evaluation = AtomicEvalCallback(
             eval_env, n_eval_episodes=config.eval.episodes,
-            eval_freq=max(1, config.eval.every_steps // config.env.n_envs),  # in calls: one call = n_envs steps
+            eval_freq=max(1, config.eval.every_steps // n_slots),  # in calls: one call = n_slots steps
             log_path=str(run_dir / "eval"), deterministic=config.eval.deterministic,
             callback_on_new_best=SaveBestCallback(run_dir), verbose=1,
         )  # fmt: skip
-        evaluation.n_calls = steps // config.env.n_envs  # a resumed run keeps the schedule of evaluations
+        evaluation.n_calls = steps // n_slots  # a resumed run keeps the schedule of evaluations
         previous = run_dir / "eval" / "evaluations.npz"
         if steps and previous.is_file():  # resume: keep the history up to the checkpoint
             evaluation.restore_history(previous, steps)
@@ -602,7 +629,7 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
     started = time.perf_counter()
     try:
         with StopRequest() as stop:
-            callbacks = _callbacks(config, run_dir, eval_env, stop, steps)
+            callbacks = _callbacks(config, run_dir, eval_env, stop, steps, venv.num_envs)
             try:
                 model.learn(
                     remaining, callback=callbacks, tb_log_name=config.algorithm.name,

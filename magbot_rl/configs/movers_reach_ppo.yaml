@@ -1,0 +1,28 @@
+# Reach with the three movers as agents (magbot_movers_v0), one PPO policy shared by the three (parameter
+# sharing through SuperSuit). Steps count agent steps: three per env step.
+env:
+  id: magbot_movers_v0
+  kwargs: {task: reach}
+  n_envs: 4
+  vec_env: dummy
+  normalize_observation: true
+algorithm:
+  name: PPO
+  kwargs:
+    n_steps: 256
+    batch_size: 768
+    n_epochs: 10
+    gamma: 0.95
+    gae_lambda: 0.95
+    learning_rate: 0.0003
+    ent_coef: 0.0
+  policy_kwargs:
+    net_arch: [128, 128]
+    log_std_init: -0.5
+policies: {movers: [mover0, mover1, mover2]}
+total_timesteps: 300000
+eval:
+  every_steps: 30000
+  episodes: 20
+checkpoint_every_steps: 60000
+seed: 0

@@ -1,0 +1,125 @@
+"""PettingZoo envs in Stable-Baselines3: parameter-shared training through SuperSuit, and evaluation per agent.
+
+Training: each agent of each env copy is one slot of an SB3 vector env (SuperSuit's
+``pettingzoo_env_to_vec_env_v1``, then its concatenation of copies, as ``concat_vec_envs_v1`` builds it), so one
+policy acts for every agent (parameter sharing). An agent that has finished (terminated or truncated) before the
+others waits: its slot sees its last observation and reward 0 until the whole episode ends, when every slot
+gets ``done`` and the agent's last info (``is_success`` and all). SuperSuit's own ``black_death_v3`` (3.11.0) does
+the waiting with zero observations but ends the episode only when every agent is terminated *and* truncated
+(``(terminations & truncations).all()``), which agents that succeed never are: the episode then ends one step
+late, through a step with no agent left (fixed upstream in SuperSuit PR #265, not released at the time of
+writing). :class:`FinishedAgentsWait` is that wrapper with the episode's end as PettingZoo defines it. And
+``concat_vec_envs_v1`` copies a built env with cloudpickle, which a MuJoCo rollout object does not survive, so the
+copies are built here from a factory with the same SuperSuit constructor it uses.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+
+import numpy as np
+from pettingzoo.utils.wrappers import BaseParallelWrapper
+
+PARALLEL_ENVS = ("magbot_movers_v0", "magbot_fleet_v0")  # the PettingZoo envs of the envs package
+SHARED_TASK_ENVS = ("magbot_movers_v0",)  # whose agents do one task together: a team success is one task done
+ENVS_PACKAGE = "envs"
+
+
+def is_parallel_env(env_id: str) -> bool:
+    """Whether ``env_id`` names one of the PettingZoo envs (the Gymnasium ids have a namespace, ``MagBot/...``)."""
+    return env_id in PARALLEL_ENVS
+
+
+def make_parallel_env(env_id: str, kwargs: dict):
+    """The parallel env ``env_id`` (one of :data:`PARALLEL_ENVS`) made with ``kwargs``."""
+    if not is_parallel_env(env_id):
+        raise ValueError(f"unknown PettingZoo env {env_id!r}; allowed: {list(PARALLEL_ENVS)}")
+    return importlib.import_module(f"{ENVS_PACKAGE}.{env_id}").parallel_env(**kwargs)
+
+
+class FinishedAgentsWait(BaseParallelWrapper):
+    """Every possible agent in every step until the episode ends: a finished agent's slot gets its last
+    observation, reward 0, and its last info (so ``is_success`` is there when the episode ends); the episode ends,
+    for every agent at once, when each has terminated or been truncated."""
+
+    def reset(self, seed=None, options=None):
+        observations, infos = self.env.reset(seed=seed, options=options)
+        self.agents = list(self.env.possible_agents)
+        self._last = {a: (observations[a], infos.get(a, {})) for a in self.agents}
+        self._done = dict.fromkeys(self.agents, False)
+        return observations, infos
+
+    def step(self, actions):
+        live = {agent: actions[agent] for agent in self.env.agents}
+        observations, rewards, terminations, truncations, infos = self.env.step(live)
+        for agent in observations:
+            self._last[agent] = (observations[agent], infos.get(agent, {}))
+            self._done[agent] = self._done[agent] or terminations[agent] or truncations[agent]
+        ended = all(self._done.values())
+        agents = self.agents
+        out_observations = {a: self._last[a][0] for a in agents}
+        out_rewards = {a: float(rewards.get(a, 0.0)) for a in agents}
+        out_infos = {a: dict(infos[a]) if a in infos else dict(self._last[a][1]) for a in agents}
+        out_terminations = {a: ended and bool(terminations.get(a, True)) for a in agents}
+        out_truncations = {a: ended and not out_terminations[a] for a in agents}
+        if ended:
+            self.agents = []
+        return out_observations, out_rewards, out_terminations, out_truncations, out_infos
+
+
+def agent_vec_env(factory: Callable[[], object], n_envs: int, n_processes: int = 0):
+    """An SB3 VecEnv of ``n_envs`` copies of the parallel env ``factory()``, one slot per agent and copy
+    (``n_envs * len(possible_agents)`` in all, copy-major); ``n_processes`` > 0 steps the copies in that many
+    subprocesses. Seeded through ``venv.seed(seed)`` (copy i: ``seed + i``) at the next reset."""
+    import supersuit
+    from supersuit.vector import MakeCPUAsyncConstructor
+    from supersuit.vector.sb3_vector_wrapper import SB3VecEnvWrapper
+
+    def make():
+        return supersuit.pettingzoo_env_to_vec_env_v1(FinishedAgentsWait(factory()))
+
+    first = make()
+    spaces = first.observation_space, first.action_space
+    base = first.par_env.unwrapped
+    constants = {name: getattr(base, name) for name in ("control_period_s",) if hasattr(base, name)}  # all copies
+    first.close()
+    copies = MakeCPUAsyncConstructor(min(n_processes, n_envs))([make] * n_envs, *spaces)
+
+    class SeededAgentVecEnv(SB3VecEnvWrapper):
+        """SuperSuit's SB3 wrapper with SB3's ``seed`` (the seed is used by the next reset) and ``get_attr`` of the
+        env's constants, which SuperSuit's concatenation does not pass through."""
+
+        _next_seed: int | None = None
+
+        def get_attr(self, attr_name: str, indices=None) -> list:
+            if attr_name == "render_mode":
+                return super().get_attr(attr_name, indices)
+            if attr_name not in constants:
+                raise AttributeError(f"{attr_name!r}: the agents' vector env passes on only {sorted(constants)}")
+            return [constants[attr_name]] * len(list(self._get_indices(indices)))
+
+        def seed(self, seed: int | None = None) -> list:
+            self._next_seed = seed
+            return [None if seed is None else seed + i for i in range(n_envs)]
+
+        def reset(self, seed=None, options=None):
+            seed, self._next_seed = (self._next_seed if seed is None else seed), None
+            observations, self.reset_infos = self.venv.reset(seed=seed, options=options)
+            return observations
+
+    return SeededAgentVecEnv(copies)
+
+
+def agents_of(env_id: str, kwargs: dict) -> list[str]:
+    """The possible agents of a parallel env made with ``kwargs``."""
+    env = make_parallel_env(env_id, kwargs)
+    try:
+        return list(env.possible_agents)
+    finally:
+        env.close()
+
+
+def stacked(observations: dict, agents: list[str]) -> np.ndarray:
+    """Observations of ``agents`` as one batch ``(len(agents), obs_dim)``, in that order."""
+    return np.stack([observations[a] for a in agents])
