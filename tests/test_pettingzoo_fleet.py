@@ -10,6 +10,7 @@ from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parall
 from pettingzoo.utils import conversions
 
 from envs import magbot_fleet_v0
+from magbot_rl import fleet_experts
 from magbot_rl.fleet_experts import action_towards, fleet_expert_for
 from magbot_rl.tasks.fleet_passage import LOW_GRIPPER_Z_M, row_y
 
@@ -133,6 +134,8 @@ def test_finished_agent_stays_still_as_an_obstacle_and_is_charged_nothing():
         _, _, terminations, _, infos = env.step(expert())
     assert terminations["magbot0"] and infos["magbot0"]["termination_reason"] == "success"
     assert env.agents == ["magbot1"]
+    with pytest.raises(ValueError, match="agents \\['magbot0'\\] have finished this episode: leave them out"):
+        env.step({"magbot0": np.zeros(4), "magbot1": np.zeros(4)})
     _drive(env, {}, 10)  # it settles on its last target
     parked = env.sim.magbots[0].mover_poses()
     _drive(env, {}, 20)
@@ -183,3 +186,19 @@ def test_expert_succeeds_without_collisions(setup, seeds):
                 assert not any(info["collisions"].values()), (agent, info["collisions"])
                 outcome[agent] = info["is_success"]
         assert outcome == dict.fromkeys(env.possible_agents, True)
+
+
+@pytest.mark.parametrize("setup", ["passage_1_tile", "pick_place"])
+def test_without_right_of_way_the_experts_collide(setup, monkeypatch):
+    """The shared parts are real: with every request granted, the MagBots run into each other."""
+    monkeypatch.setattr(fleet_experts._Reservations, "request", lambda self, part, b, live, waiting: True)
+    env = magbot_fleet_v0.parallel_env(**SETUPS[setup])
+    env.reset(seed=0)
+    expert = fleet_expert_for(env)
+    kinds = set()
+    for _ in range(250):
+        _, _, _, _, infos = env.step(expert())
+        kinds |= {kind for info in infos.values() for kind, count in info["collisions"].items() if count}
+        if kinds or not env.agents:
+            break
+    assert kinds & {"mover_mover", "magbot_magbot", "magbot_movers"}, kinds

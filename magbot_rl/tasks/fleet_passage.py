@@ -68,7 +68,8 @@ class PassageTask(FleetTask):
     needs_mode_switch = True
     own_size = 7
     reset_options = {
-        "start_offsets_m": ResetOption("(x, y) offset of each MagBot's start from its spot (m), one row per MagBot",
+        "start_offsets_m": ResetOption("(x, y) offset (m) of each MagBot's start from its spot, rows for "
+                                       "MagBots 0-3 (those beyond n_magbots unused)",
                                        (4, 2), -START_JITTER_M, START_JITTER_M),
     }  # fmt: skip
 

@@ -55,9 +55,10 @@ class FleetPickPlaceTask(FleetTask):
     needs_mode_switch = True
     own_size = 20
     reset_options = {
-        "station_x_m": ResetOption("x of each MagBot's station (cube) offset from its spot (m), one per MagBot", (4,),
+        "station_x_m": ResetOption("x offset (m) of each MagBot's station (and cube) from its spot, for "
+                                   "MagBots 0-3 (those beyond n_magbots unused)", (4,),
                                    -JITTER_M, JITTER_M),
-        "goal_x_m": ResetOption("x of each MagBot's goal offset from its spot (m), one per MagBot", (4,),
+        "goal_x_m": ResetOption("x offset (m) of each MagBot's goal from its spot, for MagBots 0-3", (4,),
                                 -JITTER_M, JITTER_M),
     }  # fmt: skip
 
