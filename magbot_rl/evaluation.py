@@ -532,16 +532,12 @@ class _AgentSpaces(gym.Env):
         self.observation_space, self.action_space = observation_space, action_space
 
 
-PARALLEL_EXPERTS = {"magbot_movers_v0": ("magbot_rl.experts", "MoverTeamExpert"),
-                    "magbot_fleet_v0": ("magbot_rl.fleet_experts", "FleetExpert")}  # fmt: skip
-
-
 def parallel_expert_for(env):
     """The scripted expert of a PettingZoo env: ``expert(observations) -> actions`` of the live agents."""
-    import importlib
+    from magbot_rl.experts import MoverTeamExpert
+    from magbot_rl.fleet_experts import fleet_expert_for
 
-    module, name = PARALLEL_EXPERTS[env.metadata["name"]]
-    return getattr(importlib.import_module(module), name)(env)
+    return {"magbot_movers_v0": MoverTeamExpert, "magbot_fleet_v0": fleet_expert_for}[env.metadata["name"]](env)
 
 
 def _evaluate_agents(args, env_id: str, env_kwargs: dict, config, checkpoint, run_dir, outputs) -> dict:

@@ -60,7 +60,8 @@ class PassageExpert:
         x, y = self.env.task.routes[b][self.phase[b]]
         return np.array([x, y, LOW_GRIPPER_Z_M, 0.0, 0.0, 0.0, 0.0])
 
-    def __call__(self) -> dict[str, np.ndarray]:
+    def __call__(self, observations: dict | None = None) -> dict[str, np.ndarray]:
+        """Actions of the live agents (``observations`` unused: the expert reads the true state)."""
         env, task = self.env, self.env.task
         live = {env.agent_index(a) for a in env.agents}
         waiting = {}
@@ -113,7 +114,8 @@ class FleetPickPlaceExpert:
             grip(b, goal[0], goal[1] - s * BEHIND_M, goal[2], open_f),  # 7: back off
         ]
 
-    def __call__(self) -> dict[str, np.ndarray]:
+    def __call__(self, observations: dict | None = None) -> dict[str, np.ndarray]:
+        """Actions of the live agents (``observations`` unused: the expert reads the true state)."""
         env = self.env
         live = {env.agent_index(a) for a in env.agents}
         waiting = {}

@@ -60,3 +60,22 @@ SCENES = {
 @pytest.fixture(params=list(SCENES), ids=list(SCENES))
 def scene(request) -> SceneConfig:
     return SCENES[request.param]
+
+
+def _drop_options_probe(parallel):
+    """``parallel`` with its reset ignoring the probe of PettingZoo's API tests, ``reset(seed=0, options={"options":
+    1})``, which only checks that reset takes options: the envs refuse reset options their task does not have
+    (tested on their own), so that one made-up key is dropped; every other call goes through unchanged."""
+    reset = parallel.reset
+
+    def probed_reset(seed=None, options=None):
+        return reset(seed=seed, options=None if options == {"options": 1} else options)
+
+    parallel.reset = probed_reset
+    return parallel
+
+
+@pytest.fixture
+def without_options_probe():
+    """:func:`_drop_options_probe`, for the PettingZoo envs' API tests."""
+    return _drop_options_probe

@@ -23,20 +23,12 @@ SETUPS = {
 }
 
 
-class _TakesAnyResetOption(magbot_fleet_v0.MagBotFleetEnv):
-    """PettingZoo's API tests reset with ``options={"options": 1}`` only to see that reset takes options; the
-    env refuses reset options it does not know, so this test double drops that one."""
-
-    def reset(self, seed=None, options=None):
-        return super().reset(seed=seed, options=None if options == {"options": 1} else options)
-
-
 @pytest.mark.parametrize("setup", SETUPS)
-def test_pettingzoo_api(setup):
+def test_pettingzoo_api(setup, without_options_probe):
     kwargs = SETUPS[setup]
-    parallel_api_test(_TakesAnyResetOption(**kwargs), num_cycles=8)
+    parallel_api_test(without_options_probe(magbot_fleet_v0.parallel_env(**kwargs)), num_cycles=8)
     parallel_seed_test(functools.partial(magbot_fleet_v0.parallel_env, **kwargs), num_cycles=4)
-    api_test(conversions.parallel_to_aec(_TakesAnyResetOption(**kwargs)), num_cycles=4)
+    api_test(conversions.parallel_to_aec(without_options_probe(magbot_fleet_v0.parallel_env(**kwargs))), num_cycles=4)
     module = types.SimpleNamespace(
         parallel_env=functools.partial(magbot_fleet_v0.parallel_env, **kwargs),
         env=functools.partial(magbot_fleet_v0.env, **kwargs),

@@ -25,22 +25,9 @@ TASKS = {"reach": ReachTask.name, "pick_place": PickPlaceTask.name}
 SMALL = {"width": 64, "height": 48}  # frames for render tests
 
 
-def _without_probe(parallel):
-    """PettingZoo's API tests call ``reset(seed=0, options={"options": 1})`` to see that reset takes options. This
-    env refuses reset options its task does not have (test_unknown_reset_option_is_refused), so here that probe's
-    one made-up key is dropped; every other call goes through unchanged."""
-    reset = parallel.reset
-
-    def probed_reset(seed=None, options=None):
-        return reset(seed=seed, options=None if options == {"options": 1} else options)
-
-    parallel.reset = probed_reset
-    return parallel
-
-
 @pytest.mark.parametrize("task", TASKS)
-def test_parallel_api(task):
-    parallel_api_test(_without_probe(magbot_movers_v0.parallel_env(task=task)), num_cycles=20)
+def test_parallel_api(task, without_options_probe):
+    parallel_api_test(without_options_probe(magbot_movers_v0.parallel_env(task=task)), num_cycles=20)
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -49,8 +36,9 @@ def test_parallel_seed(task):
 
 
 @pytest.mark.parametrize("task", TASKS)
-def test_aec_api(task):
-    api_test(conversions.parallel_to_aec(_without_probe(magbot_movers_v0.parallel_env(task=task))), num_cycles=10)
+def test_aec_api(task, without_options_probe):
+    parallel = without_options_probe(magbot_movers_v0.parallel_env(task=task))
+    api_test(conversions.parallel_to_aec(parallel), num_cycles=10)
 
 
 @pytest.mark.parametrize("task", TASKS)
