@@ -9,6 +9,7 @@ action) unless asked to sample, as training's own evaluations do.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -509,19 +510,37 @@ def evaluate_from_args(args) -> dict:
     env = gym.make(f"{ENVS_MODULE}:{env_id}", render_mode="rgb_array" if args.video else None, **env_kwargs)
     try:
         if args.policy == "scripted":
-            act, source = expert_for(env), "scripted expert"
+            act = expert_for(env)
         else:
             act = load_policy(checkpoint, env, not args.stochastic, config, args.trust_pickle)
-            source = str(args.checkpoint)
-        frames: list | None = [] if args.video else None
-        records = run_episodes(env, act, args.episodes, args.seed, frames, args.video_episodes, progress=True)
-        metrics = summarize(records)
-        mode = "" if args.policy == "scripted" else ", stochastic" if args.stochastic else ", deterministic"
-        title = f"{env_id} {env_kwargs or ''} | {source} | {args.episodes} episodes from seed {args.seed}{mode}"
-        print(format_table(metrics, title))
-        _write_outputs(args, outputs, env_id, env_kwargs, source, metrics, frames, env.metadata["render_fps"], run_dir)
+        return _run_and_report(args, env, act, (run_episodes, summarize, format_table), env_id, env_kwargs, outputs,
+                               run_dir)  # fmt: skip
     finally:
         env.close()
+
+
+def _run_and_report(args, env, act, kind, env_id: str, env_kwargs: dict, outputs: dict, run_dir) -> dict:
+    """Run ``args.episodes`` episodes with ``act``, print and write what ``args`` ask for; ``kind``: the episode
+    runner, summary and table of the env's kind (Gymnasium or PettingZoo). Returns the metrics."""
+    run, summarise, table = kind
+    frames: list | None = [] if args.video else None
+    records = run(env, act, args.episodes, args.seed, frames, args.video_episodes, progress=True)
+    metrics = summarise(records)
+    source = "scripted expert" if args.policy == "scripted" else str(args.checkpoint)
+    mode = "" if args.policy == "scripted" else ", stochastic" if args.stochastic else ", deterministic"
+    print(table(metrics, f"{env_id} {env_kwargs or ''} | {source} | {args.episodes} episodes from seed {args.seed}"
+                         f"{mode}"))  # fmt: skip
+    if outputs.get("json"):
+        report = {"env_id": env_id, "env_kwargs": env_kwargs, "policy": source, "seed": args.seed,
+                  "deterministic": not args.stochastic, **metrics}  # fmt: skip
+        persistence.write_atomic(outputs["json"], json.dumps(report, indent=2).encode())
+        print(f"metrics: {args.json}")
+    if args.video:
+        write_video(frames, Path(args.video), env.metadata["render_fps"])
+        print(f"video: {args.video} ({len(frames)} frames)")
+    if args.plot:
+        plot_run(run_dir, Path(args.plot))
+        print(f"plot: {args.plot}")
     return metrics
 
 
@@ -545,7 +564,7 @@ def _evaluate_agents(args, env_id: str, env_kwargs: dict, config, checkpoint, ru
     env = make_parallel_env(env_id, {**env_kwargs, "render_mode": "rgb_array" if args.video else None})
     try:
         if args.policy == "scripted":
-            act, source = parallel_expert_for(env), "scripted expert"
+            act = parallel_expert_for(env)
         else:
             agents = list(env.possible_agents)
             spaces = _AgentSpaces(env.observation_space(agents[0]), env.action_space(agents[0]))
@@ -555,29 +574,8 @@ def _evaluate_agents(args, env_id: str, env_kwargs: dict, config, checkpoint, ru
                 live = [a for a in agents if a in observations]
                 return dict(zip(live, policy(stacked(observations, live))))
 
-            source = str(args.checkpoint)
-        frames: list | None = [] if args.video else None
-        records = run_agent_episodes(env, act, args.episodes, args.seed, frames, args.video_episodes, progress=True)
-        metrics = summarize_agents(records, env_id in SHARED_TASK_ENVS)
-        mode = "" if args.policy == "scripted" else ", stochastic" if args.stochastic else ", deterministic"
-        title = f"{env_id} {env_kwargs or ''} | {source} | {args.episodes} episodes from seed {args.seed}{mode}"
-        print(format_agents_table(metrics, title))
-        _write_outputs(args, outputs, env_id, env_kwargs, source, metrics, frames, env.metadata["render_fps"], run_dir)
+        summarise = functools.partial(summarize_agents, shared_task=env_id in SHARED_TASK_ENVS)
+        kind = (run_agent_episodes, summarise, format_agents_table)
+        return _run_and_report(args, env, act, kind, env_id, env_kwargs, outputs, run_dir)
     finally:
         env.close()
-    return metrics
-
-
-def _write_outputs(args, outputs, env_id, env_kwargs, source, metrics, frames, fps, run_dir) -> None:
-    """The metrics JSON, the video and the learning curves that ``args`` ask for."""
-    if outputs.get("json"):
-        report = {"env_id": env_id, "env_kwargs": env_kwargs, "policy": source, "seed": args.seed,
-                  "deterministic": not args.stochastic, **metrics}  # fmt: skip
-        persistence.write_atomic(outputs["json"], json.dumps(report, indent=2).encode())
-        print(f"metrics: {args.json}")
-    if args.video:
-        write_video(frames, Path(args.video), fps)
-        print(f"video: {args.video} ({len(frames)} frames)")
-    if args.plot:
-        plot_run(run_dir, Path(args.plot))
-        print(f"plot: {args.plot}")
