@@ -22,6 +22,21 @@ from magbot_rl.experts import expert_for
 SPEC = mujoco.mjtState.mjSTATE_INTEGRATION  # full physics state plus the solver warm start
 
 
+def timed_step(sim, step, replay: mujoco.MjData, start: np.ndarray) -> tuple[float, float]:
+    """Seconds of ``step()`` and of the same physics replayed raw right after it: from the state it started from
+    (kept in ``start``), with the controls it applied, on ``replay``; interleaved so that both see the same load."""
+    mujoco.mj_getState(sim.model, sim.data, start, SPEC)
+    begin = time.perf_counter()
+    step()
+    env_s = time.perf_counter() - begin
+    mujoco.mj_setState(sim.model, replay, start, SPEC)
+    begin = time.perf_counter()
+    for ctrl in sim.last_controls():
+        replay.ctrl[:] = ctrl
+        mujoco.mj_step(sim.model, replay)
+    return env_s, time.perf_counter() - begin
+
+
 def measure(env_id: str, mode: str, n_steps: int, seed: int) -> tuple[float, float]:
     """Seconds per env step, and per the same 40 physics steps replayed raw right after each env step."""
     env = gym.make(env_id, action_mode=mode)
@@ -32,24 +47,18 @@ def measure(env_id: str, mode: str, n_steps: int, seed: int) -> tuple[float, flo
     start = np.zeros(mujoco.mj_stateSize(sim.model, SPEC))
     obs, _ = env.reset(seed=seed)
     expert.reset()
-    for step in range(n_steps):
-        action = expert(obs)
-        mujoco.mj_getState(sim.model, sim.data, start, SPEC)
-        begin = time.perf_counter()
-        obs, _, terminated, truncated, _ = env.step(action)
-        env_seconds += time.perf_counter() - begin
-        # The same physics, replayed from the same state with the controls the step applied: interleaved with
-        # the env steps, both see the same machine load.
-        mujoco.mj_setState(sim.model, replay, start, SPEC)
-        controls = sim.last_controls()
-        begin = time.perf_counter()
-        for ctrl in controls:
-            replay.ctrl[:] = ctrl
-            mujoco.mj_step(sim.model, replay)
-        raw_seconds += time.perf_counter() - begin
+    outcome = {}
+
+    def step():
+        outcome["obs"], _, outcome["terminated"], outcome["truncated"], _ = env.step(expert(obs))
+
+    for step_index in range(n_steps):
+        env_s, raw_s = timed_step(sim, step, replay, start)
+        env_seconds, raw_seconds = env_seconds + env_s, raw_seconds + raw_s
         worst = max(worst, np.abs(replay.qpos - sim.data.qpos).max())
+        obs, terminated, truncated = outcome["obs"], outcome["terminated"], outcome["truncated"]
         if terminated or truncated:
-            obs, _ = env.reset(seed=seed + step + 1)
+            obs, _ = env.reset(seed=seed + step_index + 1)
             expert.reset()
     if worst > 1e-6:
         print(f"warning: the replay of {env_id} drifted from the environment's run by {worst:.2e}")

@@ -12,20 +12,19 @@ from __future__ import annotations
 
 import argparse
 import functools
-import time
-from collections import Counter
 
 import gymnasium as gym
 import mujoco
 import numpy as np
+from bench_envs import SPEC, timed_step
 
 import envs  # noqa: F401  (registers the Gym envs)
 from envs import magbot_fleet_v0
+from magbot_rl.evaluation import run_agent_episodes, summarize_agents
 from magbot_rl.experts import expert_for
 from magbot_rl.fleet_experts import fleet_expert_for
 from magbot_rl.tasks.base import COLLISION_KINDS
 
-SPEC = mujoco.mjtState.mjSTATE_INTEGRATION  # full physics state plus the solver warm start
 EXPERT_SETUPS = (
     ("passage, 1 tile, 2 MagBots", dict(task="passage", n_magbots=2, corridor_tiles=1)),
     ("passage, 2 tiles, 2 MagBots", dict(task="passage", n_magbots=2, corridor_tiles=2)),
@@ -36,43 +35,17 @@ EXPERT_SETUPS = (
 
 
 def run_experts(kwargs: dict, episodes: int) -> dict:
-    """Expert episodes on seeds 0 .. episodes - 1: clean share, collisions by kind, tasks per simulated hour."""
+    """Expert episodes on seeds 0 .. episodes - 1, through eval.py's episode runner and summary: clean share,
+    collisions by kind (summed over the agents), tasks per simulated hour."""
     env = magbot_fleet_v0.parallel_env(**kwargs)
-    expert = fleet_expert_for(env)
-    clean = done = 0
-    simulated_s = 0.0
-    collisions = Counter()
-    for seed in range(episodes):
-        env.reset(seed=seed)
-        expert.reset()
-        succeeded, collided = set(), False
-        while env.agents:
-            _, _, _, _, infos = env.step(expert())
-            for agent, info in infos.items():
-                collisions.update(info["collisions"])
-                collided |= any(info["collisions"].values())
-                if info["is_success"]:
-                    succeeded.add(agent)
-        simulated_s += env.sim.time_s
-        done += len(succeeded)
-        clean += len(succeeded) == len(env.possible_agents) and not collided
-    env.close()
-    return {"clean": clean / episodes, "collisions": collisions, "per_hour": done / simulated_s * 3600}
-
-
-def _timed_step(sim, step, replay: mujoco.MjData, start: np.ndarray) -> tuple[float, float]:
-    """Seconds of ``step()`` and of its physics replayed raw from the same start state."""
-    mujoco.mj_getState(sim.model, sim.data, start, SPEC)
-    begin = time.perf_counter()
-    step()
-    env_s = time.perf_counter() - begin
-    mujoco.mj_setState(sim.model, replay, start, SPEC)
-    controls = sim.last_controls()
-    begin = time.perf_counter()
-    for ctrl in controls:
-        replay.ctrl[:] = ctrl
-        mujoco.mj_step(sim.model, replay)
-    return env_s, time.perf_counter() - begin
+    try:
+        metrics = summarize_agents(run_agent_episodes(env, fleet_expert_for(env), episodes, seed=0), shared_task=False)
+    finally:
+        env.close()
+    by_agent = metrics["collisions_per_episode_by_agent"].values()
+    collisions = {k: round(episodes * sum(c[k] for c in by_agent)) for k in COLLISION_KINDS}
+    return {"clean": metrics["team_success_without_collision_rate"], "collisions": collisions,
+            "per_hour": metrics["tasks_per_hour"]}  # fmt: skip
 
 
 def measure_fleet(n_magbots: int, n_steps: int) -> tuple[float, float]:
@@ -84,7 +57,7 @@ def measure_fleet(n_magbots: int, n_steps: int) -> tuple[float, float]:
     seed = 0
     env.reset(seed=seed)
     for _ in range(n_steps):
-        a, b = _timed_step(sim, functools.partial(env.step, expert()), replay, start)
+        a, b = timed_step(sim, functools.partial(env.step, expert()), replay, start)
         env_s, raw_s = env_s + a, raw_s + b
         if not env.agents:
             seed += 1
@@ -107,7 +80,7 @@ def measure_gym(n_steps: int) -> tuple[float, float]:
         state["over"] = terminated or truncated
 
     for step_index in range(n_steps):
-        a, b = _timed_step(sim, step, replay, start)
+        a, b = timed_step(sim, step, replay, start)
         env_s, raw_s = env_s + a, raw_s + b
         if state["over"]:
             state["observation"], _ = env.reset(seed=step_index + 1)
