@@ -13,10 +13,8 @@ from gymnasium.utils import seeding
 
 from envs.magbot_env import step_outcome
 from envs.parallel import MagBotParallelEnv, aec_factory
-from magbot_rl import rewards
 from magbot_rl.config import check_env_options
-from magbot_rl.control.action_maps import MOVER_STEP, MoverDeltaMap
-from magbot_rl.robot import _YAW_WEIGHT_M_PER_RAD
+from magbot_rl.control.action_maps import MoverDeltaMap
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
 from magbot_rl.tasks import PickPlaceTask, ReachTask
@@ -25,16 +23,8 @@ from magbot_rl.tasks.base import OptionError, is_finite
 AGENTS = ("mover0", "mover1", "mover2")  # movers 1..3 of the paper: the MagBot's mover rows 0..2
 TASKS = {"reach": ReachTask, "pick_place": PickPlaceTask}
 ENV_OPTIONS = ("task", "render_mode", "width", "height", "max_cycles", "w_strain")
-OWN_STRAIN_SCALE_M = 0.01  # an agent's strain penalty is -tanh(strain / this), as the task's workspace term
 _PROPRIOCEPTION_MOVERS = 16  # where the per-mover part (4 per mover) of MagBot.proprioception starts
 _VELOCITY_BOUND = np.array([10.0, 10.0, 100.0])  # |vx|, |vy| (m/s), |yaw rate| (rad/s) in the observation
-
-
-def own_strain_m(proposed: np.ndarray, commanded: np.ndarray) -> np.ndarray:
-    """Per mover, how far its proposed (x, y, gamma) ``(3, 3)`` is from the one commanded after the joint
-    projection ``(3, 3)`` -> ``(3,)`` m: the planar distance plus 0.01 m per rad of yaw, as the MagBot's strain."""
-    delta = proposed - commanded
-    return np.linalg.norm(delta[:, :2], axis=1) + _YAW_WEIGHT_M_PER_RAD * np.abs(delta[:, 2])
 
 
 class MagBotMoversEnv(MagBotParallelEnv):
@@ -170,9 +160,7 @@ class MagBotMoversEnv(MagBotParallelEnv):
             )
         checked = self.check_actions(actions)
         action = np.concatenate([checked[agent] for agent in AGENTS])
-        proposed = self.magbot.mover_targets() + action.reshape(3, 3) * MOVER_STEP  # as the map computes it
         report = self.action_map.apply(self.magbot, action)
-        strains_m = own_strain_m(proposed, self.magbot.mover_targets())
         self.task.before_step(self.sim, self._steps)
         collisions = self.sim.step()
         self._steps += 1
@@ -182,7 +170,7 @@ class MagBotMoversEnv(MagBotParallelEnv):
         )
         if self._steps >= self.max_cycles and not (terminated or truncated):
             truncated, team["truncation_reason"] = True, "max_cycles"
-        infos = self._infos(team, collisions, strains_m)
+        infos = self._infos(team, collisions, report.mover_strains_m)
         rewards_ = {agent: float(sum(v for key, v in info.items() if key.startswith("reward_")))
                     for agent, info in infos.items()}  # fmt: skip
         terminations, truncations = dict.fromkeys(AGENTS, terminated), dict.fromkeys(AGENTS, truncated)
@@ -192,23 +180,19 @@ class MagBotMoversEnv(MagBotParallelEnv):
             self.render()
         return observations, rewards_, terminations, truncations, infos
 
-    def _infos(self, team: dict, collisions: Collisions, strains_m: np.ndarray) -> dict[str, dict]:
-        """Each agent's info: the team's ``reward_<term>``, its own terms, the outcome and its own measurements
-        (``collisions`` its mover's, by :meth:`Collisions.mover_kinds`; ``strain_m`` its own proposal's)."""
+    def _infos(self, team: dict, collisions: Collisions, strains_m: tuple[float, float, float]) -> dict[str, dict]:
+        """Each agent's info: the team's ``reward_<term>``, its own terms (``Task.mover_terms``), the outcome and its
+        own measurements (``collisions`` its mover's, by :meth:`Collisions.for_mover`; ``strain_m`` its own
+        proposal's)."""
         team_terms = {key: value for key, value in team.items() if key.startswith("reward_")}
         outcome = {key: team[key] for key in ("is_success", "termination_reason", "truncation_reason")}
-        kinds = Collisions.mover_kinds()
-        counts = [collisions.for_mover(k) for k in self.magbot.mover_indices]
-        table = np.array([[c[kind] for kind in kinds] for c in counts])  # (3 movers, kinds)
-        collision_terms = self.task.config.w_collision * rewards.collision(table)
-        strain_terms = self.w_strain * rewards.workspace(strains_m, OWN_STRAIN_SCALE_M)
         infos = {}
-        for k, agent in enumerate(AGENTS):
-            own = {f"reward_own_collision_{kind}": term for kind, term in zip(kinds, collision_terms[k].tolist())}
-            infos[agent] = {**team_terms, **own, "reward_own_strain": float(strain_terms[k]), **outcome,
-                            "collisions": counts[k], "team_collisions": dict(team["collisions"]),
-                            "strain_m": float(strains_m[k]), "projection": team["projection"],
-                            "command_refused": team["command_refused"]}  # fmt: skip
+        for agent, mover, strain_m in zip(AGENTS, self.magbot.mover_indices, strains_m):
+            counts = collisions.for_mover(mover)
+            own = {f"reward_{k}": v for k, v in self.task.mover_terms(counts, strain_m, self.w_strain).items()}
+            infos[agent] = {**team_terms, **own, **outcome, "collisions": counts,
+                            "team_collisions": dict(team["collisions"]), "strain_m": strain_m,
+                            "projection": team["projection"], "command_refused": team["command_refused"]}  # fmt: skip
         return infos
 
 

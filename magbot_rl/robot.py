@@ -51,13 +51,15 @@ class CommandReport:
     nothing of the request could be taken: the target is the current set-point (the robot stops there).
     ``mode_refused``: an explicitly requested mode switch could not get through the top height this time.
     ``strain_m``: for mover commands, how far the proposed movers are from the ones commanded (norm over the
-    three movers of the planar error in m, plus 0.01 m per rad of yaw error).
+    three movers of the planar error in m, plus 0.01 m per rad of yaw error); ``mover_strains_m`` the same per
+    mover (its planar error plus 0.01 m per rad of its yaw error).
     """
 
     projection: float = 0.0
     refused: bool = False
     mode_refused: bool = False
     strain_m: float = 0.0
+    mover_strains_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 class Mover:
@@ -218,8 +220,11 @@ class MagBot:
             self._resume_pose_control()
         pose, mode = self._nearest_linkage_pose(targets)
         report = self.command_gripper(pose, mode)
-        strain = _strain_m(targets, self.mover_targets())
-        return CommandReport(strain, report.refused, report.mode_refused, strain)
+        commanded = self.mover_targets()
+        strain = _strain_m(targets, commanded)
+        delta = targets - commanded
+        per_mover = np.linalg.norm(delta[:, :2], axis=1) + _YAW_WEIGHT_M_PER_RAD * np.abs(delta[:, 2])
+        return CommandReport(strain, report.refused, report.mode_refused, strain, tuple(per_mover.tolist()))
 
     def command_movers_unsafe(self, targets: np.ndarray) -> None:
         """Raw targets ``(3, 3)`` for its movers, not projected: they may pull the linkage apart (see

@@ -18,11 +18,11 @@ algorithm:
     ent_coef: 0.0
   policy_kwargs:
     net_arch: [128, 128]
-    log_std_init: -0.5
+    log_std_init: -2.0  # mover yaw moves 1 rad per full action: exploration noise must be small
 policies: {movers: [mover0, mover1, mover2]}
-total_timesteps: 300000
+total_timesteps: 600000
 eval:
-  every_steps: 30000
+  every_steps: 60000
   episodes: 20
 checkpoint_every_steps: 60000
 seed: 0

@@ -71,13 +71,9 @@ class Collisions:
             "magbot_movers": sum(1 for b, k in self.magbot_movers if b == magbot or k in mine),
         }
 
-    @staticmethod
-    def mover_kinds() -> tuple[str, ...]:
-        """The kinds that name a mover (the others name only MagBots)."""
-        return _MOVER_KINDS
-
     def for_mover(self, mover: int) -> dict[str, int]:
-        """Per kind of :meth:`mover_kinds`, how many of these collisions involve mover ``mover`` itself."""
+        """Per kind that names a mover (mover_mover, mover_off_tiles, mover_objects, magbot_movers), how many of
+        these collisions involve mover ``mover`` itself."""
         return {
             "mover_mover": sum(1 for a, b in self.mover_mover if mover in (a, b)),
             "mover_off_tiles": sum(1 for k in self.mover_off_tiles if k == mover),
@@ -87,7 +83,6 @@ class Collisions:
 
 
 _KINDS = tuple(f.name for f in dataclasses.fields(Collisions))
-_MOVER_KINDS = ("mover_mover", "mover_off_tiles", "mover_objects", "magbot_movers")
 NO_COLLISIONS = Collisions()
 
 # Owner kinds of the geoms.

@@ -293,6 +293,17 @@ class Task:
         terms["workspace"] = float(self.config.w_workspace * rewards.workspace(projection, 0.01))
         return terms
 
+    def mover_terms(self, collisions: dict[str, int], strain_m: float, w_strain: float) -> dict[str, float]:
+        """Weighted terms of one mover acting as an agent (``envs.magbot_movers_v0``): ``own_collision_<kind>``
+        for the collisions it took part in (``Collisions.for_mover``, weighted by ``w_collision``) and
+        ``own_strain``, ``w_strain`` times the workspace term of how far its proposal was from the mover commanded
+        (scale 0.01 m)."""
+        kinds = list(collisions)
+        penalties = self.config.w_collision * rewards.collision(np.array([collisions[k] for k in kinds]))
+        terms = {f"own_collision_{kind}": p for kind, p in zip(kinds, penalties.tolist())}
+        terms["own_strain"] = float(w_strain * rewards.workspace(strain_m, 0.01))
+        return terms
+
     def min_step_reward(self) -> float:
         """The lowest reward one step can pay, every term at its bound (<= 0). An episode that ends because the
         task's object left the layout is charged this for each step it had left, so that losing the object never
