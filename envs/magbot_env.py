@@ -47,12 +47,14 @@ def step_outcome(
     report: CommandReport,
     collisions: Collisions,
     steps: int,
+    episode_steps: int,
     achieved: np.ndarray,
     desired: np.ndarray,
 ) -> tuple[float, bool, bool, dict]:
     """``reward, terminated, truncated, info`` of a step of MagBot 0 doing ``task``, once ``sim`` has stepped.
 
-    ``report``: what became of the step's command; ``steps``: steps since reset, this one included; ``achieved``
+    ``report``: what became of the step's command; ``steps``: steps since reset, this one included, of an episode
+    of at most ``episode_steps`` (what losing the object is charged for); ``achieved``
     and ``desired``: the goals ``(k,)`` the success and the goal terms are computed from. The one assembly of the
     task's terms, success and episode end: the Gymnasium env and the PettingZoo movers env both call it, so their
     rewards and infos are the same. The reward is the sum of the info's ``reward_<term>`` values.
@@ -75,10 +77,8 @@ def step_outcome(
     terminated, truncated, info["termination_reason"], info["truncation_reason"] = episode_end(
         info["is_success"], collided, bool(sim.cubes_off_layout()), info["warnings"]
     )
-    # Losing the object is charged the worst the steps left could have paid: it never beats trying.
-    steps_left = task.max_episode_steps - steps
     lost = info["termination_reason"] == "object_off_layout"
-    info["reward_object_off_layout"] = steps_left * task.min_step_reward() if lost else 0.0
+    info["reward_object_off_layout"] = task.object_off_layout_charge(episode_steps - steps) if lost else 0.0
     reward = float(sum(v for k, v in info.items() if k.startswith("reward_")))
     return reward, terminated, truncated, info
 
@@ -181,7 +181,7 @@ class MagBotEnv(gym.Env):
         observation = self._observe()
         achieved, desired = self._goals(observation)
         reward, terminated, truncated, info = step_outcome(
-            self.task, self.sim, report, collisions, self._steps, achieved, desired
+            self.task, self.sim, report, collisions, self._steps, self.task.max_episode_steps, achieved, desired
         )
         if self.render_mode == "human":
             self.render()

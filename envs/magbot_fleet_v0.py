@@ -11,22 +11,16 @@ further commands and still collides, and those collisions are charged to the liv
 
 from __future__ import annotations
 
-import gymnasium as gym
 import numpy as np
 
 from envs.magbot_env import episode_end
-from envs.parallel import MagBotParallelEnv, aec_factory
+from envs.parallel import MagBotParallelEnv, aec_factory, box, check_max_cycles, clipped
 from magbot_rl.control.action_maps import GripperDeltaMap
 from magbot_rl.sim.simulation import Simulation
 from magbot_rl.tasks.fleet_passage import PassageTask
 from magbot_rl.tasks.fleet_pick_place import FleetPickPlaceTask
 
 FLEET_TASKS = {task.name: task for task in (PassageTask, FleetPickPlaceTask)}
-
-
-def _box(bounds: tuple[np.ndarray, np.ndarray]) -> gym.spaces.Box:
-    low, high = bounds
-    return gym.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
 class MagBotFleetEnv(MagBotParallelEnv):
@@ -51,12 +45,11 @@ class MagBotFleetEnv(MagBotParallelEnv):
     ) -> None:
         if task not in FLEET_TASKS:
             raise ValueError(f"unknown task {task!r}; allowed: {list(FLEET_TASKS)}")
-        if max_cycles is not None and not (isinstance(max_cycles, int | np.integer) and max_cycles >= 1):
-            raise ValueError(f"max_cycles must be an int >= 1 or None (the task's episode length), got {max_cycles!r}")
-        self.task = FLEET_TASKS[task](n_magbots=n_magbots, **task_options)
-        self.max_cycles = int(max_cycles) if max_cycles is not None else self.task.max_episode_steps
-        self.sim = Simulation(self.task.scene())
         self._setup_view(render_mode, width, height)
+        max_cycles = check_max_cycles(max_cycles)
+        self.task = FLEET_TASKS[task](n_magbots=n_magbots, **task_options)
+        self.max_cycles = max_cycles if max_cycles is not None else self.task.max_episode_steps
+        self.sim = Simulation(self.task.scene())
         names = [f"magbot{b}" for b in range(self.task.n_magbots)]
         self.action_maps = {a: GripperDeltaMap(self.task.axes, mode_switch=True) for a in names}
         self._index = {a: b for b, a in enumerate(names)}
@@ -66,17 +59,11 @@ class MagBotFleetEnv(MagBotParallelEnv):
             robot_low, robot_high = self.sim.magbots[self._index[a]].proprioception_bounds()
             map_low, map_high = self.action_maps[a].observation_bounds()
             bounds = np.concatenate([robot_low, map_low, task_low]), np.concatenate([robot_high, map_high, task_high])
-            observation_spaces[a] = _box(bounds)
+            observation_spaces[a] = box(*bounds)
         self._set_spaces(observation_spaces, {a: m.space for a, m in self.action_maps.items()})
-        self._clip = {a: (s.low.astype(float), s.high.astype(float)) for a, s in observation_spaces.items()}
-        self.state_space = _box(self.task.state_bounds())
+        self.state_space = box(*self.task.state_bounds())
         self._finished = np.zeros(self.task.n_magbots, dtype=bool)
         self._steps = 0
-
-    @property
-    def control_period_s(self) -> float:
-        """Simulated seconds per step."""
-        return self.sim.control_period_s
 
     def agent_index(self, agent: str) -> int:
         """The MagBot index of an agent name."""
@@ -88,24 +75,18 @@ class MagBotFleetEnv(MagBotParallelEnv):
         magbot = self.sim.magbots[b]
         parts = [magbot.proprioception(), self.action_maps[agent].observation(magbot),
                  self.task.observation(self.sim, b, self._finished)]  # fmt: skip
-        low, high = self._clip[agent]
-        # fmax/fmin as the Gym env: NaN (bad physics, which also truncates) becomes the lower bound.
-        return np.fmin(np.fmax(np.concatenate(parts), low), high).astype(np.float32)
+        return clipped(np.concatenate(parts), self.observation_spaces[agent])
 
     def state(self) -> np.ndarray:
         """Global state ``state_space.shape``: every MagBot's goal, progress, platform, mode and whether it has
         finished, and the shuttles."""
-        low, high = self.state_space.low.astype(float), self.state_space.high.astype(float)
-        return np.fmin(np.fmax(self.task.state(self.sim, self._finished), low), high).astype(np.float32)
+        return clipped(self.task.state(self.sim, self._finished), self.state_space)
 
     # ------------------------------------------------------------------ reset and step
     def reset(self, seed: int | None = None, options: dict | None = None):
         """Start an episode; ``options`` pin what the task would draw (``env.task.reset_options`` lists the keys)."""
-        if seed is not None:
-            self._rng = np.random.default_rng(seed)
-        elif not hasattr(self, "_rng"):
-            self._rng = np.random.default_rng()
-        self.task.start(self.sim, self._rng, self.task.check_options(options))
+        self._reseed(seed)
+        self.task.start(self.sim, self.np_random, self.task.check_options(options))
         self.agents = list(self.possible_agents)
         self._finished[:] = False
         self._steps = 0
@@ -134,9 +115,9 @@ class MagBotFleetEnv(MagBotParallelEnv):
             success, lost = bool(evaluation.success[b]), bool(evaluation.object_lost[b])
             collided = any(counts.values()) and task.config.terminate_on_collision
             terminated, truncated, termination, truncation = episode_end(success, collided, lost, warnings)
-            steps_left = self.max_cycles - self._steps
+            lost_now = termination == "object_off_layout"
             info["reward_object_off_layout"] = (
-                steps_left * task.min_step_reward() if termination == "object_off_layout" else 0.0
+                task.object_off_layout_charge(self.max_cycles - self._steps) if lost_now else 0.0
             )
             if not (terminated or truncated) and self._steps >= self.max_cycles:
                 truncated, truncation = True, "max_cycles"

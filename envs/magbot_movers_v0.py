@@ -9,11 +9,9 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.utils import seeding
 
 from envs.magbot_env import step_outcome
-from envs.parallel import MagBotParallelEnv, aec_factory
-from magbot_rl.config import check_env_options
+from envs.parallel import MagBotParallelEnv, aec_factory, box, check_max_cycles, clipped
 from magbot_rl.control.action_maps import MoverDeltaMap
 from magbot_rl.sim.collisions import Collisions
 from magbot_rl.sim.simulation import Simulation
@@ -60,10 +58,8 @@ class MagBotMoversEnv(MagBotParallelEnv):
     ) -> None:
         if task not in TASKS:
             raise ValueError(f"unknown task {task!r}; allowed: {list(TASKS)}")
-        check_env_options({"render_mode": render_mode, "width": width, "height": height})
-        if max_cycles is not None and (not isinstance(max_cycles, int | np.integer) or isinstance(max_cycles, bool)
-                                       or max_cycles < 1):  # fmt: skip
-            raise OptionError("max_cycles", f"must be an int of at least 1 or None (the task's), got {max_cycles!r}")
+        self._setup_view(render_mode, width, height)
+        max_cycles = check_max_cycles(max_cycles)
         if not is_finite(w_strain):
             raise OptionError("w_strain", f"must be a finite number, got {w_strain!r}")
         try:
@@ -71,39 +67,23 @@ class MagBotMoversEnv(MagBotParallelEnv):
         except TypeError as error:
             raise TypeError(f"{error}; environment options: {list(ENV_OPTIONS)}") from None
         self.w_strain = float(w_strain)
-        self.max_cycles = self.task.max_episode_steps if max_cycles is None else int(max_cycles)
+        self.max_cycles = self.task.max_episode_steps if max_cycles is None else max_cycles
         self.action_mode, self.action_map = "movers", MoverDeltaMap()  # what the Gymnasium experts read
         self.sim = Simulation(self.task.scene())
         self.magbot = self.sim.magbots[0]
-        self._setup_view(render_mode, width, height)
         shared_low, shared_high = self._shared_bounds()
         mover_low = np.concatenate([np.zeros(3), self.action_map.observation_bounds()[0][:3], -np.ones(4),
                                     -_VELOCITY_BOUND])  # fmt: skip
         mover_high = np.concatenate([np.ones(3), self.action_map.observation_bounds()[1][:3], np.ones(4),
                                      _VELOCITY_BOUND])  # fmt: skip
-        observation = _box(np.concatenate([mover_low, shared_low]), np.concatenate([mover_high, shared_high]))
+        observation = box(np.concatenate([mover_low, shared_low]), np.concatenate([mover_high, shared_high]))
         self._set_spaces(dict.fromkeys(AGENTS, observation),
                          {agent: gym.spaces.Box(-1.0, 1.0, (3,), np.float32) for agent in AGENTS})  # fmt: skip
-        self._low, self._high = observation.low.astype(float), observation.high.astype(float)  # clip bounds
         map_low, map_high = self.action_map.observation_bounds()
         robot_low, robot_high = self.magbot.proprioception_bounds()
-        self.state_space = _box(np.concatenate([robot_low, map_low, shared_low[len(robot_low) :]]),
+        self.state_space = box(np.concatenate([robot_low, map_low, shared_low[len(robot_low) :]]),
                                 np.concatenate([robot_high, map_high, shared_high[len(robot_high) :]]))  # fmt: skip
-        self._state_low, self._state_high = self.state_space.low.astype(float), self.state_space.high.astype(float)
-        self._np_random: np.random.Generator | None = None
         self._steps = 0
-
-    @property
-    def control_period_s(self) -> float:
-        """Simulated seconds per step."""
-        return self.sim.control_period_s
-
-    @property
-    def np_random(self) -> np.random.Generator:
-        """The episodes' random generator, seeded by ``reset(seed=...)`` (at random before the first seed)."""
-        if self._np_random is None:
-            self._np_random, _ = seeding.np_random()
-        return self._np_random
 
     # ------------------------------------------------------------------ observations
     def _shared_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -128,8 +108,7 @@ class MagBotMoversEnv(MagBotParallelEnv):
         for k, agent in enumerate(AGENTS):
             own = proprioception[_PROPRIOCEPTION_MOVERS + 4 * k : _PROPRIOCEPTION_MOVERS + 4 * k + 4]
             flat = np.concatenate([np.eye(3)[k], to_target[k], own, velocities[k], shared])
-            # fmax/fmin drop NaN (bad physics, which also truncates the episode): as the Gymnasium env's.
-            observations[agent] = np.fmin(np.fmax(flat, self._low), self._high).astype(np.float32)
+            observations[agent] = clipped(flat, self.observation_spaces[agent])
         return observations
 
     def state(self) -> np.ndarray:
@@ -137,13 +116,12 @@ class MagBotMoversEnv(MagBotParallelEnv):
         task's observation (and goal), clipped into ``state_space``."""
         flat = np.concatenate([self.magbot.proprioception(), self.action_map.observation(self.magbot),
                                self._task_part()])  # fmt: skip
-        return np.fmin(np.fmax(flat, self._state_low), self._state_high).astype(np.float32)
+        return clipped(flat, self.state_space)
 
     # ------------------------------------------------------------------ reset and step
     def reset(self, seed: int | None = None, options: dict | None = None):
         """Start an episode; ``options`` pin what the task would draw (``task.reset_options`` lists the keys)."""
-        if seed is not None:
-            self._np_random, _ = seeding.np_random(seed)
+        self._reseed(seed)
         self.task.start(self.sim, self.np_random, self.task.check_options(options))
         self._steps = 0
         self.agents = list(self.possible_agents)
@@ -154,10 +132,6 @@ class MagBotMoversEnv(MagBotParallelEnv):
     def step(self, actions: dict):
         """One control period: ``actions`` ``{agent: (3,)}`` for every agent in ``agents``; returns observations,
         rewards, terminations, truncations and infos per agent."""
-        if not self.agents:
-            raise ValueError(
-                "every agent has finished this episode (or none has started one): call reset() before step()"
-            )
         checked = self.check_actions(actions)
         action = np.concatenate([checked[agent] for agent in AGENTS])
         report = self.action_map.apply(self.magbot, action)
@@ -165,8 +139,9 @@ class MagBotMoversEnv(MagBotParallelEnv):
         collisions = self.sim.step()
         self._steps += 1
         observations = self._observe()
+        achieved, desired = self.task.achieved_goal(self.sim), self.task.goal
         _, terminated, truncated, team = step_outcome(
-            self.task, self.sim, report, collisions, self._steps, self.task.achieved_goal(self.sim), self.task.goal
+            self.task, self.sim, report, collisions, self._steps, self.max_cycles, achieved, desired
         )
         if self._steps >= self.max_cycles and not (terminated or truncated):
             truncated, team["truncation_reason"] = True, "max_cycles"
@@ -194,10 +169,6 @@ class MagBotMoversEnv(MagBotParallelEnv):
                             "team_collisions": dict(team["collisions"]), "strain_m": strain_m,
                             "projection": team["projection"], "command_refused": team["command_refused"]}  # fmt: skip
         return infos
-
-
-def _box(low: np.ndarray, high: np.ndarray) -> gym.spaces.Box:
-    return gym.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
 def parallel_env(**kwargs) -> MagBotMoversEnv:

@@ -310,6 +310,11 @@ class Task:
         pays better than trying (it would, with rewards below 0, were the episode simply to end)."""
         return -(len(COLLISION_KINDS) * abs(self.config.w_collision) + abs(self.config.w_workspace))
 
+    def object_off_layout_charge(self, steps_left: int) -> float:
+        """What losing the task's object off the layout costs with ``steps_left`` steps of the episode to go: the
+        worst those steps could have paid (:meth:`min_step_reward` each), so that it never beats trying."""
+        return max(steps_left, 0) * self.min_step_reward()
+
     def released(self, sim: Simulation) -> bool:
         """Whether the gripper holds nothing (no pad touches a cube); stored per step as ``info["released"]``."""
         return not sim.scene.cubes or not any(sim.magbots[0].pad_contacts())
