@@ -119,13 +119,15 @@ def summarize(records: list[Episode]) -> dict:
 
 @dataclass
 class TeamEpisode:
-    """One episode of a PettingZoo env, per agent: success, return, collisions by kind (its own, while it acted)."""
+    """One episode of a PettingZoo env, per agent: success, return, collisions by kind (its own, while it acted);
+    and whether anything collided at all (also what no agent's own kinds name: the movers env's MagBot body)."""
 
     success: dict[str, bool]
     return_: dict[str, float]
     collisions: dict[str, dict[str, int]]
     length: int  # env steps until the last agent finished
     time_s: float  # simulated
+    collided: bool = False
 
 
 def run_agent_episodes(env, act, episodes: int, seed: int, frames: list | None = None, video_episodes: int = 0,
@@ -154,6 +156,8 @@ def run_agent_episodes(env, act, episodes: int, seed: int, frames: list | None =
                 record.success[agent] = bool(info["is_success"])
                 for kind, count in info["collisions"].items():
                     record.collisions[agent][kind] += count
+                team = info.get("team_collisions", info["collisions"])  # the movers env's agents share one MagBot
+                record.collided |= any(info["collisions"].values()) or any(team.values())
             if recording:
                 frames.append(env.render())
         record.time_s = record.length * env.unwrapped.sim.control_period_s
@@ -169,7 +173,7 @@ def summarize_agents(records: list[TeamEpisode], shared_task: bool) -> dict:
     n = len(records)
     agents = list(records[0].success) if records else []
     team = [all(r.success.values()) for r in records]
-    clean = [t and not any(any(c.values()) for c in r.collisions.values()) for t, r in zip(team, records)]
+    clean = [t and not r.collided for t, r in zip(team, records)]
     low, high = wilson_interval(sum(team), n)
     clean_low, clean_high = wilson_interval(sum(clean), n)
     total_s = float(sum(r.time_s for r in records))
@@ -559,6 +563,18 @@ def parallel_expert_for(env):
     return {"magbot_movers_v0": MoverTeamExpert, "magbot_fleet_v0": fleet_expert_for}[env.metadata["name"]](env)
 
 
+def shared_policy(env, policy):
+    """``act(observations) -> actions`` of the agents acting in ``env``, one ``policy`` (a batch of observations
+    ``(n, obs)`` -> actions ``(n, act)``) for all of them. The agents are ``env.agents``: an agent gets an
+    observation on the step it finishes, and then must get no action."""
+
+    def act(observations):
+        live = list(env.agents)
+        return dict(zip(live, policy(stacked(observations, live))))
+
+    return act
+
+
 def _evaluate_agents(args, env_id: str, env_kwargs: dict, config, checkpoint, run_dir, outputs) -> dict:
     """:func:`evaluate_from_args` for a PettingZoo env: one policy (or the expert) acts for every agent."""
     env = make_parallel_env(env_id, {**env_kwargs, "render_mode": "rgb_array" if args.video else None})
@@ -566,13 +582,9 @@ def _evaluate_agents(args, env_id: str, env_kwargs: dict, config, checkpoint, ru
         if args.policy == "scripted":
             act = parallel_expert_for(env)
         else:
-            agents = list(env.possible_agents)
-            spaces = _AgentSpaces(env.observation_space(agents[0]), env.action_space(agents[0]))
-            policy = load_policy(checkpoint, spaces, not args.stochastic, config, args.trust_pickle)
-
-            def act(observations):
-                live = [a for a in agents if a in observations]
-                return dict(zip(live, policy(stacked(observations, live))))
+            first = env.possible_agents[0]
+            spaces = _AgentSpaces(env.observation_space(first), env.action_space(first))
+            act = shared_policy(env, load_policy(checkpoint, spaces, not args.stochastic, config, args.trust_pickle))
 
         summarise = functools.partial(summarize_agents, shared_task=env_id in SHARED_TASK_ENVS)
         kind = (run_agent_episodes, summarise, format_agents_table)

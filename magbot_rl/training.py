@@ -287,12 +287,13 @@ class TaskMetricsCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         for sums, info, done in zip(self.sums, self.locals["infos"], self.locals["dones"]):
-            for key, value in info.items():
-                if key.startswith("reward_"):
-                    sums[key] += value
-            for kind, count in info.get("collisions", {}).items():
-                sums[f"collisions_{kind}"] += count
-            sums["steps"] += 1
+            if not info.get("waiting"):  # a PettingZoo agent that has finished waits for the others: nothing to add
+                for key, value in info.items():
+                    if key.startswith("reward_"):
+                        sums[key] += value
+                for kind, count in info.get("collisions", {}).items():
+                    sums[f"collisions_{kind}"] += count
+                sums["steps"] += 1
             if done:
                 success = bool(info.get("is_success", False))
                 self.logger.record_mean("task/success_rate", float(success))
@@ -438,7 +439,7 @@ def _callbacks(config: TrainConfig, run_dir: Path, eval_env, stop: StopRequest, 
     ]
     if eval_env is not None:
         evaluation = AtomicEvalCallback(
-            eval_env, n_eval_episodes=config.eval.episodes,
+            eval_env, n_eval_episodes=config.eval.episodes * eval_env.num_envs,  # a PettingZoo env: a slot per agent
             eval_freq=max(1, config.eval.every_steps // n_slots),  # in calls: one call = n_slots steps
             log_path=str(run_dir / "eval"), deterministic=config.eval.deterministic,
             callback_on_new_best=SaveBestCallback(run_dir), verbose=1,
