@@ -4,8 +4,9 @@ Training: each agent of each env copy is one slot of an SB3 vector env (SuperSui
 ``pettingzoo_env_to_vec_env_v1``, then its concatenation of copies, as ``concat_vec_envs_v1`` builds it), so one
 policy acts for every agent (parameter sharing). An agent that has finished (terminated or truncated) before the
 others waits: its slot sees its last observation, reward 0 and the info ``{"waiting": True}`` until the whole
-episode ends, when every slot gets ``done`` and its agent's ``is_success``. SuperSuit's own ``black_death_v3`` (3.11.0) does
-the waiting with zero observations but ends the episode only when every agent is terminated *and* truncated
+episode ends, when every slot gets ``done`` and its agent's ``is_success``. SuperSuit's own ``black_death_v3``
+(3.11.0) does the waiting with zero observations but ends the episode only when every agent is terminated *and*
+truncated
 (``(terminations & truncations).all()``), which agents that succeed never are: the episode then ends one step
 late, through a step with no agent left (fixed upstream in SuperSuit PR #265, not released at the time of
 writing). :class:`FinishedAgentsWait` is that wrapper with the episode's end as PettingZoo defines it. And
