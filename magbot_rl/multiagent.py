@@ -6,9 +6,8 @@ policy acts for every agent (parameter sharing). An agent that has finished (ter
 others waits: its slot sees its last observation, reward 0 and the info ``{"waiting": True}`` until the whole
 episode ends, when every slot gets ``done`` and its agent's ``is_success``. SuperSuit's own ``black_death_v3``
 (3.11.0) does the waiting with zero observations but ends the episode only when every agent is terminated *and*
-truncated
-(``(terminations & truncations).all()``), which agents that succeed never are: the episode then ends one step
-late, through a step with no agent left (fixed upstream in SuperSuit PR #265, not released at the time of
+truncated (``(terminations & truncations).all()``), which agents that succeed never are: the episode then ends one
+step late, through a step with no agent left (fixed upstream in SuperSuit PR #265, not released at the time of
 writing). :class:`FinishedAgentsWait` is that wrapper with the episode's end as PettingZoo defines it. And
 ``concat_vec_envs_v1`` copies a built env with cloudpickle, which a MuJoCo rollout object does not survive, so the
 copies are built here from a factory with the same SuperSuit constructor it uses. SuperSuit's SB3 wrapper also
