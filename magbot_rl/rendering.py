@@ -160,6 +160,11 @@ class SceneView:
         self._renderer = None
         self._viewer: HumanViewer | None = None
 
+    @property
+    def viewer(self) -> HumanViewer | None:
+        """The human viewer, once ``"human"`` rendering has opened it."""
+        return self._viewer
+
     def render(self, model, data):
         """An ``(height, width, 3)`` uint8 frame (``"rgb_array"``), else None after showing the state (``"human"``:
         DisplayUnavailableError without a display)."""

@@ -48,7 +48,7 @@ except DisplayUnavailableError as error:
     sys.exit(0)
 for _ in range(5):
     env.step(env.action_space.sample())
-viewer = env.unwrapped._viewer
+viewer = env.unwrapped._view.viewer
 print("synced, running:", viewer is not None and viewer.is_running, flush=True)
 sys.stdin.readline()  # the test takes its screenshot now
 env.close()
