@@ -47,11 +47,13 @@ class FinishedAgentsWait(BaseParallelWrapper):
     carries its ``is_success``. Its reward terms and collisions are in the info of the step it finished, once."""
 
     def reset(self, seed=None, options=None):
-        observations, infos = self.env.reset(seed=seed, options=options)
+        observations, _ = self.env.reset(seed=seed, options=options)
         self.agents = list(self.env.possible_agents)
         self._last = dict(observations)
         self._outcome: dict[str, tuple[bool, bool, bool]] = {}  # agent: (terminated, truncated, is_success)
-        return observations, infos
+        # No reset infos: SuperSuit merges them into the infos of the step that ended the episode before, over its
+        # keys, and the envs' reset info {"is_success": False} would hide every success from SB3.
+        return observations, {a: {} for a in self.agents}
 
     def step(self, actions):
         live = {agent: actions[agent] for agent in self.env.agents}

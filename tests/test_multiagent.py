@@ -40,7 +40,7 @@ class Countdown(ParallelEnv):
 
     def reset(self, seed=None, options=None):
         self.agents, self.t = list(self.possible_agents), 0
-        return {a: np.zeros(1, np.float32) for a in self.agents}, {a: {} for a in self.agents}
+        return {a: np.zeros(1, np.float32) for a in self.agents}, {a: {"is_success": False} for a in self.agents}
 
     def step(self, actions):
         assert sorted(actions) == sorted(self.agents), "an action for an agent that is not live"
@@ -85,6 +85,7 @@ def test_agent_vec_env_gives_sb3_its_dones_truncations_and_normalisation():
     assert not any(d.any() for i, d in enumerate(dones) if i not in (3, 7))
     # a0 (slots 0, 2, 4) terminated: a real end; a1 (slots 1, 3, 5) was truncated: SB3 bootstraps there.
     assert [info["TimeLimit.truncated"] for info in infos] == [False, True] * 3
+    # The successes of the episode's end, not the next episode's reset info (is_success False) over them.
     assert [info["is_success"] for info in infos] == [True, False] * 3
     assert all("terminal_observation" in info for info in infos)
     # Reward normalisation keeps a running return per slot and must restart every slot's at its episode's end
