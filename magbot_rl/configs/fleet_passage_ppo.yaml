@@ -1,0 +1,28 @@
+# Two MagBots going opposite ways through a two-tile corridor (magbot_fleet_v0, task passage), one PPO policy
+# shared by both (parameter sharing through SuperSuit). Steps count agent steps: two per env step.
+env:
+  id: magbot_fleet_v0
+  kwargs: {task: passage, n_magbots: 2, corridor_tiles: 2}
+  n_envs: 4
+  vec_env: dummy
+  normalize_observation: true
+algorithm:
+  name: PPO
+  kwargs:
+    n_steps: 512
+    batch_size: 1024
+    n_epochs: 10
+    gamma: 0.99
+    gae_lambda: 0.95
+    learning_rate: 0.0003
+    ent_coef: 0.0
+  policy_kwargs:
+    net_arch: [128, 128]
+    log_std_init: -0.5
+policies: {magbots: [magbot0, magbot1]}
+total_timesteps: 400000
+eval:
+  every_steps: 80000
+  episodes: 5
+checkpoint_every_steps: 80000
+seed: 0
