@@ -1,9 +1,11 @@
 # Reach with the three movers as agents (magbot_movers_v0), one PPO policy shared by the three (parameter
 # sharing through SuperSuit). Steps count agent steps: three per env step.
-# Not learned: 0 % success in training's evaluations after 300,000 agent steps with log_std_init -0.5 (655 s)
-# and after 360,000 with -2.0 (stopped there), so movers_reach_sac is the committed result. The Gymnasium Reach
-# in mover mode (reach_ppo with env.kwargs.action_mode=movers) had no success after 40,000 steps either, where
-# gripper actions reach 95 %: a mover's yaw moves 1 rad per full action and turns the gripper through the gears.
+# Not learned: the evaluation return per agent stayed at -95 to -115 per episode (standing still pays about -90)
+# over 300,000 agent steps with log_std_init -0.5 (655 s) and 360,000 with -2.0 (stopped there), so
+# movers_reach_sac is the committed result. (Those runs' logged successes predate a fix and read False whatever
+# happened; their returns are right.) The Gymnasium Reach with mover actions (reach_ppo with
+# env.kwargs.action_mode=movers) returned -102 after 40,000 steps too, where gripper actions reach 95 %: a mover's
+# yaw moves 1 rad per full action and turns the gripper through the gears.
 env:
   id: magbot_movers_v0
   kwargs: {task: reach}
