@@ -2,7 +2,9 @@
 # shared by both (parameter sharing through SuperSuit). Steps count agent steps: two per env step.
 env:
   id: magbot_fleet_v0
-  kwargs: {task: passage, n_magbots: 2, corridor_tiles: 2}
+  # A collision costs more than the whole route's progress (about 80): with the task's default of 1 the
+  # MagBots learned to race head-on and collide, which paid about 39 (160,000 agent steps, no success).
+  kwargs: {task: passage, n_magbots: 2, corridor_tiles: 2, w_collision: 100.0}
   n_envs: 4
   vec_env: dummy
   normalize_observation: true
