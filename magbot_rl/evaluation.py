@@ -356,7 +356,8 @@ def load_policy(model_file: Path, env: gym.Env, deterministic: bool, config: Tra
 
 # ---------------------------------------------------------------------- plots
 def plot_run(run_dir: Path, path: Path) -> None:
-    """Learning curves of a run: training and evaluation return, and success rate, against env steps."""
+    """Learning curves of a run: training and evaluation return, and success rate, against env steps (agent steps
+    for a PettingZoo env, whose returns and successes are then per agent)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -379,8 +380,9 @@ def plot_run(run_dir: Path, path: Path) -> None:
         ax_return.errorbar(data["timesteps"], results.mean(axis=1), results.std(axis=1), label="evaluation", capsize=2)
         if "successes" in data:
             ax_success.plot(data["timesteps"], np.asarray(data["successes"]).mean(axis=1), "o-", label="evaluation")
+    agents = is_parallel_env(str(read_run_config(run_dir).get("env", {}).get("id", "")))
     for ax, label in ((ax_return, "episode return"), (ax_success, "success rate")):
-        ax.set_xlabel("environment steps")
+        ax.set_xlabel("agent steps (each agent's return and success)" if agents else "environment steps")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         ax.legend()
