@@ -1,5 +1,10 @@
 # Two MagBots going opposite ways through a two-tile corridor (magbot_fleet_v0, task passage), one PPO policy
 # shared by both (parameter sharing through SuperSuit). Steps count agent steps: two per env step.
+# Budget: 400,000 agent steps, 2076 s on the 2-core CPU machine (another training and the test suite beside it
+# for part of it); committed as docs/results/fleet_passage_ppo.
+# Result: not learned. eval.py on the run (its best model): 0 % of 20 team episodes, no collision in any; the
+# MagBots keep apart, magbot0 travels most of its route (return 94 per episode) and magbot1 little (12), and
+# neither parks in its bay within the 600 steps. The expert: 100 % of 50.
 env:
   id: magbot_fleet_v0
   # A collision costs more than the whole route's progress (about 80): with the task's default of 1 the
