@@ -6,7 +6,14 @@ import types
 
 import numpy as np
 import pytest
-from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parallel_seed_test, render_test
+from pettingzoo.test import (
+    api_test,
+    max_cycles_test,
+    parallel_api_test,
+    parallel_seed_test,
+    render_test,
+    state_test,
+)
 from pettingzoo.utils import conversions
 
 from envs import magbot_fleet_v0
@@ -34,6 +41,7 @@ def test_pettingzoo_api(setup, without_options_probe):
         env=functools.partial(magbot_fleet_v0.env, **kwargs),
     )
     max_cycles_test(module)
+    state_test(magbot_fleet_v0.env(**kwargs), magbot_fleet_v0.parallel_env(**kwargs), num_cycles=4)
 
 
 @pytest.mark.parametrize("setup", ["passage_2_tiles", "pick_place"])
