@@ -32,9 +32,15 @@ def _action_towards(env, waypoint: np.ndarray, single_track: bool | None = None)
         movers = inverse_kinematics(waypoint, env.sim.scene.z_m, magbot.single_track())
         step = (movers - magbot.mover_targets()) / MOVER_STEP
         return np.clip(step.ravel(), -1.0, 1.0)
+    return gripper_action(magbot, action_map, waypoint, single_track)
+
+
+def gripper_action(magbot, action_map, waypoint: np.ndarray, single_track: bool | None = None) -> np.ndarray:
+    """Gripper action of ``action_map`` moving ``magbot``'s target towards ``waypoint`` (7,) as far as one step
+    allows; with the map's mode switch, set to ``single_track`` (None: keep the mode)."""
     delta = (waypoint - magbot.gripper_target())[action_map.axis_index] / action_map.axis_step
     action = np.clip(delta, -1.0, 1.0)
-    if env.task.needs_mode_switch:
+    if action_map.mode_switch:
         mode = magbot.single_track() if single_track is None else single_track
         action = np.append(action, 1.0 if mode else -1.0)
     return action

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from magbot_rl.experts import CLEARANCE_M, CLOSED_ON_CUBE_M, LIFT_M, _close
+from magbot_rl.experts import CLEARANCE_M, CLOSED_ON_CUBE_M, LIFT_M, _close, gripper_action
 from magbot_rl.model.constants import GEOMETRY
 from magbot_rl.tasks.fleet_passage import LOW_GRIPPER_Z_M
 
@@ -21,10 +21,7 @@ SETTLE_STEPS = {2: 8, 6: 8}  # steps at a pick-and-place waypoint for the pads t
 def action_towards(env, agent: str, waypoint: np.ndarray, single_track: bool | None = None) -> np.ndarray:
     """Action of ``agent`` moving its gripper target towards ``waypoint`` (7,) as far as one step allows, with the
     mode switch set to ``single_track`` (None: keep the mode)."""
-    magbot, action_map = env.sim.magbots[env.agent_index(agent)], env.action_maps[agent]
-    delta = (waypoint - magbot.gripper_target())[action_map.axis_index] / action_map.axis_step
-    mode = magbot.single_track() if single_track is None else single_track
-    return np.append(np.clip(delta, -1.0, 1.0), 1.0 if mode else -1.0)
+    return gripper_action(env.sim.magbots[env.agent_index(agent)], env.action_maps[agent], waypoint, single_track)
 
 
 class _Reservations:
