@@ -174,9 +174,19 @@ class MagBotEnv(gym.Env):
         return observation, {"is_success": False}
 
     def step(self, action):
-        report = self.action_map.apply(self.magbot, action)  # ValueError for NaN, inf or a wrong shape only
+        report = self._command(action)
+        return self._outcome(report, self.sim.step())
+
+    # step() in two halves around the physics, which the native vector env (envs/vector.py) runs batched.
+    def _command(self, action) -> CommandReport:
+        """Apply ``action`` and the task's own moves before the period; ``ValueError`` for NaN, inf or a wrong
+        shape only."""
+        report = self.action_map.apply(self.magbot, action)
         self.task.before_step(self.sim, self._steps)
-        collisions = self.sim.step()
+        return report
+
+    def _outcome(self, report: CommandReport, collisions: Collisions):
+        """``observation, reward, terminated, truncated, info`` once the period has run."""
         self._steps += 1
         observation = self._observe()
         achieved, desired = self._goals(observation)

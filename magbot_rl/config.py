@@ -44,7 +44,7 @@ from magbot_rl.tasks.base import OptionError, Rule, check_option, is_finite, is_
 
 ALGORITHMS = ("PPO", "SAC", "TD3", "TQC")
 OFF_POLICY = ("SAC", "TD3", "TQC")
-VEC_ENVS = ("dummy", "subproc")
+VEC_ENVS = ("dummy", "subproc", "native")
 ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu", "gelu", "silu")
 # policy_kwargs that SB3's MLP policies take, with the YAML types allowed for them.
 POLICY_KWARGS: dict[str, tuple[type, ...]] = {
@@ -149,7 +149,7 @@ class EnvSection:
     id: str = "MagBot/Reach-v0"  # a registered MagBot environment
     kwargs: dict = field(default_factory=dict)  # environment and task options (see the README's tables)
     n_envs: int = 1  # vectorised copies
-    vec_env: str = "dummy"  # "dummy" (one process) or "subproc" (one process per env)
+    vec_env: str = "dummy"  # "dummy" (one process), "subproc" (one process per env) or "native" (envs/vector.py)
     normalize_observation: bool = False  # VecNormalize observations (statistics saved with the model)
     normalize_reward: bool = False  # VecNormalize rewards
 
@@ -361,6 +361,9 @@ def _check_values(c: TrainConfig) -> None:
         raise ConfigError(f"config key 'env.id': unknown env id {c.env.id!r}; allowed: {ids}")
     if is_parallel_env(c.env.id):
         _check_values_common(c)
+        if c.env.vec_env == "native":
+            raise ConfigError(f"config key 'env.vec_env': 'native' is for the Gymnasium MagBot envs; {c.env.id} "
+                              "takes 'dummy' or 'subproc'")  # fmt: skip
         n_agents = _check_parallel_env(c)
         if c.algorithm.policy is not None:
             _choice("algorithm.policy", c.algorithm.policy, ("MlpPolicy",))

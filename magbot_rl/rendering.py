@@ -165,6 +165,10 @@ class SceneView:
         """The human viewer, once ``"human"`` rendering has opened it."""
         return self._viewer
 
+    def __getstate__(self) -> dict:
+        """A copy has no renderer or window yet: it opens its own on its first render."""
+        return {**self.__dict__, "_renderer": None, "_viewer": None}
+
     def render(self, model, data):
         """An ``(height, width, 3)`` uint8 frame (``"rgb_array"``), else None after showing the state (``"human"``:
         DisplayUnavailableError without a display)."""

@@ -86,22 +86,20 @@ def build_vec_env(config: TrainConfig, seed: int, monitor_dir: Path | None, n_en
                   append: bool = False):  # fmt: skip
     """The vectorised (and monitored) environments of a config, not yet normalised; ``append`` continues the
     monitor files of a resumed run. A PettingZoo env gives one slot per agent and copy
-    (:func:`~magbot_rl.multiagent.agent_vec_env`), monitored in one file, ``agents.monitor.csv``."""
+    (:func:`~magbot_rl.multiagent.agent_vec_env`), monitored in one file, ``agents.monitor.csv``; ``vec_env:
+    native`` the native vector env (:class:`~magbot_rl.native_vec.NativeVecEnv`), in ``native.monitor.csv``."""
     n_envs = config.env.n_envs if n_envs is None else n_envs
     if is_parallel_env(config.env.id):
-        from stable_baselines3.common.monitor import ResultsWriter
-        from stable_baselines3.common.vec_env import VecMonitor
-
         factory = functools.partial(make_agents_env, config.env.id, dict(config.env.kwargs))
         venv = agent_vec_env(factory, n_envs, n_envs if config.env.vec_env == "subproc" and n_envs > 1 else 0)
         venv.seed(seed)
-        monitored = VecMonitor(venv, None, info_keywords=("is_success",))
-        if monitor_dir is not None:  # VecMonitor's own writer would empty the file of a resumed run
-            monitored.results_writer = ResultsWriter(
-                str(monitor_dir / "agents"), header={"t_start": monitored.t_start, "env_id": config.env.id},
-                extra_keys=("is_success",), override_existing=not append,
-            )  # fmt: skip
-        return monitored
+        return _monitored(venv, config.env.id, monitor_dir, "agents", append)
+    if config.env.vec_env == "native":
+        from magbot_rl.native_vec import NativeVecEnv
+
+        venv = NativeVecEnv(config.env.id, n_envs, dict(config.env.kwargs))
+        venv.seed(seed)
+        return _monitored(venv, config.env.id, monitor_dir, "native", append)
     vec_env_cls = SubprocVecEnv if config.env.vec_env == "subproc" and n_envs > 1 else DummyVecEnv
     return make_vec_env(
         functools.partial(make_env, config.env.id, dict(config.env.kwargs)),
@@ -111,6 +109,20 @@ def build_vec_env(config: TrainConfig, seed: int, monitor_dir: Path | None, n_en
         monitor_kwargs={"info_keywords": ("is_success",), "override_existing": not append},
         vec_env_cls=vec_env_cls,
     )
+
+
+def _monitored(venv, env_id: str, monitor_dir: Path | None, name: str, append: bool):
+    """``venv`` under one VecMonitor writing ``<monitor_dir>/<name>.monitor.csv`` (continued where ``append``)."""
+    from stable_baselines3.common.monitor import ResultsWriter
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    monitored = VecMonitor(venv, None, info_keywords=("is_success",))
+    if monitor_dir is not None:  # VecMonitor's own writer would empty the file of a resumed run
+        monitored.results_writer = ResultsWriter(
+            str(monitor_dir / name), header={"t_start": monitored.t_start, "env_id": env_id},
+            extra_keys=("is_success",), override_existing=not append,
+        )  # fmt: skip
+    return monitored
 
 
 def policy_kwargs(config: TrainConfig) -> dict:

@@ -151,7 +151,6 @@ class Simulation:
         self.control_period_s = self.steps_per_period * self.model.opt.timestep
         self._index = _build_index(self.model, self.scene)
         self._contacts = ContactClassifier(self.model, self.scene)
-        self._rollout = rollout.Rollout(nthread=0)
         n_state = mujoco.mj_stateSize(self.model, _STATE_SPEC)
         self._state = np.zeros(n_state)
         self._states = np.zeros((1, self.steps_per_period, n_state))
@@ -164,11 +163,29 @@ class Simulation:
         )
         self.rng = np.random.default_rng(seed)
         self._warning_counts = np.zeros(len(WARNING_NAMES), dtype=np.int64)
-        self._warning_numbers = self.data.warning.number  # a view of data.warning[:].number
-        self._state_views = (self.data.qpos, self.data.qvel, self.data.qacc)  # what must stay finite
+        self._attach()
         self._cube_xyz = np.add.outer(np.array(self._index.cube_qpos, dtype=int), np.arange(3)).reshape(-1, 3)
         self._cube_bounds = layout_bounds(self.scene.layout, CUBE_HALF_SIZE_M)
         self.reset(seed)
+
+    # ------------------------------------------------------------------ pickling and copying
+    def __getstate__(self) -> dict:
+        """Everything but the rollout worker and the views into ``data``, which :meth:`__setstate__` rebuilds:
+        a copy (``pickle``, ``copy.deepcopy``) continues bit-identically."""
+        state = self.__dict__.copy()
+        for name in ("_rollout", "_warning_numbers", "_state_views"):
+            del state[name]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._attach()
+
+    def _attach(self) -> None:
+        """The rollout worker and the views into ``data`` (what a copy cannot carry)."""
+        self._rollout = rollout.Rollout(nthread=0)
+        self._warning_numbers = self.data.warning.number  # a view of data.warning[:].number
+        self._state_views = (self.data.qpos, self.data.qvel, self.data.qacc)  # what must stay finite
 
     @property
     def free_movers(self) -> tuple[Mover, ...]:
@@ -382,33 +399,58 @@ class Simulation:
             raise ValueError(f"n_periods must be a non-negative integer, got {n_periods!r}")
         seen = NO_COLLISIONS
         for _ in range(n_periods):
-            self._fill_controls(self._plan())
-            self._collect_warnings()  # from calls between periods (mj_forward): the rollout clears data.warning
-            mujoco.mj_getState(self.model, self.data, self._state, _STATE_SPEC)
-            self._rollout.rollout(
-                [self.model],
-                [self.data],
-                self._state[None],
-                self._ctrl,
-                control_spec=int(mujoco.mjtState.mjSTATE_CTRL),
-                skip_checks=True,
-                nstep=self.steps_per_period,
-                initial_warmstart=self.data.qacc_warmstart[None],
-                state=self._states,
-                sensordata=self._sensors,
-            )
-            self._collect_warnings()
-            qpos, qvel, qacc = self._state_views
-            if not (np.isfinite(qpos).all() and np.isfinite(qvel).all() and np.isfinite(qacc).all()):
-                self._warning_counts[-1] += 1  # "non_finite_state"
-                self._halt_at_last_finite_state()
-            found = self._collisions()
+            self.begin_period()
+            self.run_period()
+            found = self._end_period()
             seen = seen.union(found) if found else seen
+        self._settle(seen)
+        return seen
+
+    # One period in three phases, so that a batch of simulations can run their physics side by side
+    # (:class:`envs.vector.MagBotVectorEnv`): begin_period (Python: plan and controls), run_period (C, releases the
+    # GIL), finish_period (Python: warnings, collisions). step() is exactly these three in a row.
+    def begin_period(self) -> None:
+        """Plan the next period's set-points and controls and record the state it starts from."""
+        self._fill_controls(self._plan())
+        self._collect_warnings()  # from calls between periods (mj_forward): the rollout clears data.warning
+        mujoco.mj_getState(self.model, self.data, self._state, _STATE_SPEC)
+
+    def run_period(self) -> None:
+        """Run the period's physics steps in MuJoCo's C code (``mujoco.rollout``, which releases the GIL: other
+        simulations' periods may run in other threads meanwhile). Only after :meth:`begin_period`."""
+        self._rollout.rollout(
+            [self.model],
+            [self.data],
+            self._state[None],
+            self._ctrl,
+            control_spec=int(mujoco.mjtState.mjSTATE_CTRL),
+            skip_checks=True,
+            nstep=self.steps_per_period,
+            initial_warmstart=self.data.qacc_warmstart[None],
+            state=self._states,
+            sensordata=self._sensors,
+        )
+
+    def finish_period(self) -> Collisions:
+        """Account for the period :meth:`run_period` ran, as :meth:`step` does; returns what collided."""
+        found = self._end_period()
+        self._settle(found)
+        return found
+
+    def _end_period(self) -> Collisions:
+        self._collect_warnings()
+        qpos, qvel, qacc = self._state_views
+        if not (np.isfinite(qpos).all() and np.isfinite(qvel).all() and np.isfinite(qacc).all()):
+            self._warning_counts[-1] += 1  # "non_finite_state"
+            self._halt_at_last_finite_state()
+        return self._collisions()
+
+    def _settle(self, seen: Collisions) -> None:
+        """After the last period of a step: controls held, positions up to date, measurements cleared."""
         self.data.ctrl[:] = self._ctrl[0, -1]
         mujoco.mj_kinematics(self.model, self.data)
         self._measured.clear()
         self.last_collisions = seen
-        return seen
 
     def _halt_at_last_finite_state(self) -> None:
         """Put the period's last finite recorded state (its start included) back, so that measurements stay

@@ -1,0 +1,246 @@
+"""The native vector env: N MagBot envs of one task stepped together, the physics of each running beside the
+Python of the others.
+
+``gymnasium.make_vec("MagBot/Reach-v0", num_envs=8)`` builds it (``vectorization_mode="vector_entry_point"``, the
+default for these ids). One step: every env's action is checked first (one ``ValueError`` names the env and
+changes nothing), then each env in turn plans its period in Python and hands its physics (``mujoco.rollout``, which
+releases the GIL) to a thread pool, so that the 40 physics steps of the first envs run while the later ones plan;
+then each env's outcome is read in order. Each env keeps its own ``MjData``, so the results are bit-identical to
+:class:`gymnasium.vector.SyncVectorEnv` over ``gymnasium.make`` of the same id on the same seeds: autoreset
+(all three :class:`~gymnasium.vector.AutoresetMode`), the time limit, ``final_obs`` / ``final_info`` and the
+batched infos included (tests/test_vector.py checks this step by step).
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from collections.abc import Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
+
+from envs.magbot_env import MagBotEnv, MagBotGoalEnv
+from magbot_rl.control.action_maps import validated_action
+from magbot_rl.tasks import TASKS
+
+Step = tuple  # (observation, reward, terminated, truncated, info) of one env
+
+
+def default_threads(num_envs: int) -> int:
+    """Physics threads by default: one per core the process may use, at most one per env."""
+    return max(1, min(num_envs, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()))
+
+
+class MagBotVectorEnv(gym.vector.VectorEnv):
+    """``num_envs`` copies of ``MagBotEnv(task, **env_kwargs)`` stepped together (see the module docstring).
+
+    ``max_episode_steps``: the time limit (``gymnasium.make_vec`` passes the id's); ``num_threads``: physics
+    threads (default :func:`default_threads`; 0 runs every env's physics in the calling thread);
+    ``autoreset_mode`` and ``copy`` as :class:`~gymnasium.vector.SyncVectorEnv`'s.
+    """
+
+    def __init__(
+        self,
+        num_envs: int,
+        task: str,
+        max_episode_steps: int | None = None,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        num_threads: int | None = None,
+        copy: bool = True,
+        **env_kwargs,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        if max_episode_steps is not None and (
+            isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer))
+            or max_episode_steps < 1
+        ):  # fmt: skip
+            raise ValueError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
+        threads = default_threads(int(num_envs)) if num_threads is None else num_threads
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 0:
+            raise ValueError(f"num_threads must be None or an integer >= 0, got {num_threads!r}")
+        modes = [m.value for m in AutoresetMode]
+        if str(getattr(autoreset_mode, "value", autoreset_mode)) not in modes:
+            raise ValueError(f"autoreset_mode must be one of {modes}, got {autoreset_mode!r}")
+        goal = {t.name: t.goal_conditioned for t in TASKS}.get(task, False)
+        env_class = MagBotGoalEnv if goal else MagBotEnv
+        self.envs: list[MagBotEnv] = [env_class(task, **env_kwargs) for _ in range(int(num_envs))]
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        self.autoreset_mode = AutoresetMode(getattr(autoreset_mode, "value", autoreset_mode))
+        self.num_threads = int(threads)
+        self.copy = bool(copy)
+        first = self.envs[0]
+        self.metadata = {**first.metadata, "autoreset_mode": self.autoreset_mode}
+        self.render_mode = first.render_mode
+        self.single_observation_space, self.single_action_space = first.observation_space, first.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._pool = ThreadPoolExecutor(self.num_threads, "magbot-physics") if self.num_threads else None
+        self._elapsed = np.zeros(self.num_envs, dtype=np.int64)  # steps since each env's reset (the time limit)
+        self._ended = np.zeros(self.num_envs, dtype=bool)  # ended in the last step and not reset since
+        self._started = np.zeros(self.num_envs, dtype=bool)  # reset at least once
+        self._observations = create_empty_array(self.single_observation_space, self.num_envs, fn=np.zeros)
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict | None = None):
+        """Reset the envs (``options["reset_mask"]``: only those), seeds as SyncVectorEnv's: an int ``s`` gives env
+        ``i`` the seed ``s + i``."""
+        seeds = self._seeds(seed)
+        options = dict(options) if options is not None else None
+        mask = np.ones(self.num_envs, dtype=bool)
+        if options is not None and "reset_mask" in options:
+            mask = options.pop("reset_mask")
+            if not (isinstance(mask, np.ndarray) and mask.shape == (self.num_envs,) and mask.dtype == np.bool_):
+                raise ValueError(f"options['reset_mask'] must be a bool numpy array of shape ({self.num_envs},)")
+            if not mask.any():
+                raise ValueError("options['reset_mask'] must be True for at least one env")
+        infos: dict = {}
+        observations = list(gym.vector.utils.iterate(self.observation_space, self._observations))  # others keep theirs
+        for i in np.flatnonzero(mask):
+            observations[i], info = self._reset_env(i, seeds[i], options)
+            infos = self._add_info(infos, info, i)
+        return self._batch(observations), infos
+
+    def _seeds(self, seed) -> list:
+        if seed is None:
+            return [None] * self.num_envs
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            return [int(seed) + i for i in range(self.num_envs)]
+        seeds = list(seed)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"seed must be None, an int or {self.num_envs} seeds (one per env), got {len(seeds)}")
+        return seeds
+
+    def _reset_env(self, i: int, seed: int | None = None, options: dict | None = None):
+        self._elapsed[i] = 0
+        self._started[i] = True
+        self._ended[i] = False
+        return self.envs[i].reset(seed=seed, options=options)
+
+    # ------------------------------------------------------------------ step
+    def step(self, actions):
+        """One control period of every env; autoreset as ``autoreset_mode`` says. Returns batched
+        ``observations, rewards (N,) float64, terminations (N,), truncations (N,), infos``."""
+        steps = self.step_each(actions)
+        infos: dict = {}
+        for i, (*_, info) in enumerate(steps):
+            infos = self._add_info(infos, info, i)
+        observations = self._batch([s[0] for s in steps])
+        rewards = np.array([s[1] for s in steps], dtype=np.float64)
+        terminations = np.array([s[2] for s in steps], dtype=np.bool_)
+        truncations = np.array([s[3] for s in steps], dtype=np.bool_)
+        return observations, rewards, terminations, truncations, infos
+
+    def step_each(self, actions) -> list[Step]:
+        """What :meth:`step` returns, per env: ``(observation, reward, terminated, truncated, info)``. Where an
+        env ends, SAME_STEP mode resets it and puts ``final_obs`` and ``final_info`` in its info."""
+        if not self._started.all():
+            raise RuntimeError(
+                f"reset() the vector env before step(): envs {np.flatnonzero(~self._started)} never were"
+            )
+        actions = self._checked_actions(actions)
+        resetting = self._ended.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros_like(self._ended)
+        if self.autoreset_mode == AutoresetMode.DISABLED and self._ended.any():
+            raise RuntimeError(
+                f"envs {np.flatnonzero(self._ended).tolist()} have ended: with autoreset_mode DISABLED, reset them "
+                "(reset(options={'reset_mask': ...})) before the next step"
+            )
+        reports, running = {}, {}
+        try:
+            for i in np.flatnonzero(~resetting):  # each env's commands, then its physics in the pool while the next
+                env = self.envs[i]  # one plans
+                reports[i] = env._command(actions[i])
+                env.sim.begin_period()
+                running[i] = self._run(env.sim)
+        except BaseException:
+            for future in running.values():
+                future.result()  # never leave a period running
+            raise
+        results: list[Step] = []
+        for i, env in enumerate(self.envs):
+            if resetting[i]:
+                observation, info = self._reset_env(i)
+                results.append((observation, 0.0, False, False, info))
+                continue
+            running[i].result()
+            observation, reward, terminated, truncated, info = env._outcome(reports[i], env.sim.finish_period())
+            self._elapsed[i] += 1
+            truncated = truncated or (self.max_episode_steps is not None and self._elapsed[i] >= self.max_episode_steps)
+            if (terminated or truncated) and self.autoreset_mode == AutoresetMode.SAME_STEP:
+                final = {"final_obs": observation, "final_info": info}
+                observation, info = self._reset_env(i)
+                info = {**final, **info}
+            else:
+                self._ended[i] = terminated or truncated
+            results.append((observation, reward, terminated, truncated, info))
+        return results
+
+    def _run(self, sim) -> Future:
+        if self._pool is not None:
+            return self._pool.submit(sim.run_period)
+        done: Future = Future()
+        sim.run_period()
+        done.set_result(None)
+        return done
+
+    def _checked_actions(self, actions) -> list[np.ndarray]:
+        """One action per env, each checked as the env checks it, before any env moves."""
+        actions = list(gym.vector.utils.iterate(self.action_space, actions))
+        if len(actions) != self.num_envs:
+            raise ValueError(f"actions must hold one action per env ({self.num_envs}), got {len(actions)}")
+        for i, action in enumerate(actions):
+            try:
+                validated_action(action, self.single_action_space)
+            except ValueError as error:
+                raise ValueError(f"env {i}: {error}") from None
+        return actions
+
+    def _batch(self, observations: list):
+        self._observations = concatenate(
+            self.single_observation_space,
+            observations,
+            create_empty_array(self.single_observation_space, self.num_envs, fn=np.zeros),
+        )
+        return copy.deepcopy(self._observations) if self.copy else self._observations
+
+    # ------------------------------------------------------------------ the sub-envs
+    def render(self):
+        """Each env's frame (``"rgb_array"``) as a tuple, as SyncVectorEnv's."""
+        return tuple(env.render() for env in self.envs)
+
+    def get_attr(self, name: str) -> tuple:
+        """An attribute of every env."""
+        return tuple(getattr(env, name) for env in self.envs)
+
+    def call(self, name: str, *args, **kwargs) -> tuple:
+        """Call a method of every env (or read an attribute that is not callable)."""
+        values = (getattr(env, name) for env in self.envs)
+        return tuple(v(*args, **kwargs) if callable(v) else v for v in values)
+
+    @property
+    def np_random(self) -> tuple[np.random.Generator, ...]:
+        """The envs' random generators."""
+        return self.get_attr("np_random")
+
+    @property
+    def np_random_seed(self) -> tuple[int, ...]:
+        return self.get_attr("np_random_seed")
+
+    def close_extras(self, **kwargs) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+        for env in self.envs:
+            env.close()
+
+    def __getstate__(self) -> dict:
+        """A copy gets its own thread pool."""
+        return {**self.__dict__, "_pool": None}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._pool = ThreadPoolExecutor(self.num_threads, "magbot-physics") if self.num_threads else None
