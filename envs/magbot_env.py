@@ -112,7 +112,11 @@ class MagBotEnv(gym.Env):
         try:
             self.task = tasks[task](**task_options)
         except TypeError as error:
-            raise TypeError(f"{error}; environment options: {list(ENV_OPTIONS)}") from None
+            # Python's own phrase first: wrappers probe it to drop a keyword they tried (TorchRL's frameskip).
+            fields = {f.name for f in dataclasses.fields(tasks[task].config_type)}
+            unknown = sorted(set(task_options) - fields)
+            standard = f"{type(self).__name__}.__init__() got an unexpected keyword argument {unknown[0]!r}; "
+            raise TypeError(f"{standard if unknown else ''}{error}; environment options: {list(ENV_OPTIONS)}") from None
         self.action_mode = action_mode
         self.axes = tuple(axes) if axes is not None else self.task.default_axes
         self.action_map = make_action_map(action_mode, self.axes, self.task.needs_mode_switch)
@@ -217,15 +221,23 @@ class MagBotGoalEnv(MagBotEnv):
         return observation["achieved_goal"].astype(float), observation["desired_goal"].astype(float)
 
     def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray:
-        """Rewards for (relabelled) goals, ``(B, k)`` x2 and B infos -> ``(B,)``; equals the step rewards."""
+        """Rewards for (relabelled) goals, ``(B, k)`` x2 and B infos -> ``(B,)``; equals the step rewards.
+
+        The infos must be the step infos: they carry the release and the goal-independent reward terms (reach,
+        time, collisions, workspace, losing the object), which no goal holds. SB3's ``HerReplayBuffer`` passes
+        them only with ``copy_info_dict=True`` (empty dicts otherwise): without them this raises ValueError."""
         achieved, desired = np.asarray(achieved_goal, float), np.asarray(desired_goal, float)
         batched = achieved.ndim > 1
         achieved, desired = np.atleast_2d(achieved), np.atleast_2d(desired)
         infos = [info] if isinstance(info, dict) else list(info)
-        if len(infos) != len(achieved) or not all(isinstance(i, dict) and "released" in i for i in infos):
+        if len(infos) != len(achieved):
+            raise ValueError(f"compute_reward needs one step info per goal: got {len(infos)} for {len(achieved)} goals")
+        lacking = sum(not (isinstance(i, dict) and "released" in i) for i in infos)
+        if lacking:
             raise ValueError(
-                f"compute_reward needs one step info (a dict with 'released', as step() returns) per goal: got "
-                f"{len(infos)} for {len(achieved)} goals"
+                f"compute_reward needs one step info per goal, as step() returns it (with 'released' and the "
+                f"reward_<term> values): {lacking} of {len(infos)} lack 'released'. SB3's HerReplayBuffer passes "
+                f"empty infos unless made with copy_info_dict=True (replay_buffer_kwargs={{'copy_info_dict': True}})"
             )
         released = np.array([i["released"] for i in infos], dtype=bool)
         goal_terms = self.task.goal_terms(achieved, desired, self.task.success(achieved, desired, released))

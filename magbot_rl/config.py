@@ -391,6 +391,12 @@ def _check_values(c: TrainConfig) -> None:
             goal_ids = [t.name for t in TASKS if t.goal_conditioned]
             raise ConfigError(f"config key 'algorithm.her': {c.env.id} is not goal-conditioned; HER needs {goal_ids}")
         _check_mapping("algorithm.her", c.algorithm.her, HER_KWARGS, HER_RULES)
+        if c.algorithm.her.get("copy_info_dict") is False:  # without the infos every relabelled reward would raise
+            raise ConfigError(
+                f"config key 'algorithm.her.copy_info_dict': must be true (or left out: train.py sets it): "
+                f"{c.env.id}'s compute_reward reads the step infos (the release and the goal-independent reward "
+                f"terms), which SB3's HerReplayBuffer passes only with copy_info_dict=True"
+            )
         starts = c.algorithm.kwargs.get("learning_starts", 100)
         if starts < task.max_episode_steps:  # HER samples only from finished episodes
             raise ConfigError(

@@ -83,6 +83,17 @@ def test_unknown_task_options_stay_a_type_error():
         PickPlaceTask(colour="red")
 
 
+@pytest.mark.parametrize(
+    ("env_id", "task_option"), [("MagBot/Reach-v0", "orientation"), ("MagBot/PickPlace-v0", "flip")]
+)
+def test_an_unknown_env_kwarg_keeps_pythons_phrase_and_lists_what_is_allowed(env_id, task_option):
+    # Python's own words, which wrappers look for to drop a keyword they tried (TorchRL's GymEnv and frameskip=).
+    with pytest.raises(TypeError, match=r"__init__\(\) got an unexpected keyword argument 'frameskip'") as error:
+        gym.make(env_id, frameskip=4)
+    message = str(error.value)
+    assert re.search(rf"task options: \[.*'{task_option}'.*\]; environment options: \[.*'action_mode'", message)
+
+
 def test_task_options_come_back_as_their_field_types():
     config = PickPlaceTask(goal_offset_x_m=[0.10, 0.22], tolerance_m=1, sparse=np.bool_(True)).config
     assert config.goal_offset_x_m == (0.10, 0.22) and type(config.goal_offset_x_m) is tuple
