@@ -243,8 +243,19 @@ def _section(cls: type, data: Any, path: str) -> Any:
     return cls(**values)
 
 
+ENGINES = ("sb3", "rllib")  # the training engines a config may name in "engine" (sb3 if it names none)
+
+
 def config_from_dict(data: Any, name: str | None = None) -> TrainConfig:
-    """Validate a parsed YAML mapping into a :class:`TrainConfig`; ``name`` is the default run name."""
+    """Validate a parsed YAML mapping into a :class:`TrainConfig`; ``name`` is the default run name. A mapping with
+    ``engine: rllib`` is Ray RLlib's schema instead, validated into :class:`magbot_rl.rllib.RLlibConfig`."""
+    if isinstance(data, dict) and "engine" in data:
+        _choice("engine", data["engine"], ENGINES)
+        if data["engine"] == "rllib":
+            from magbot_rl.rllib import rllib_config_from_dict
+
+            return rllib_config_from_dict(data, name)
+        data = {key: value for key, value in data.items() if key != "engine"}
     if isinstance(data, dict) and name is not None and "name" not in data:
         data = {**data, "name": name}
     config = _section(TrainConfig, data, "")

@@ -496,6 +496,10 @@ def evaluate_from_args(args) -> dict:
     else:
         if args.checkpoint is None:
             raise EvalError("give a run folder or checkpoint to evaluate, or --policy scripted --env ID")
+        from magbot_rl import rllib
+
+        if rllib.run_folder_of(Path(args.checkpoint)) is not None:  # trained with engine: rllib
+            return rllib.evaluate_run(args, env_kwargs, outputs)
         checkpoint, run_dir = find_checkpoint(Path(args.checkpoint))
         if run_dir is not None:
             config = config_from_dict(read_run_config(run_dir))

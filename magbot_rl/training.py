@@ -575,6 +575,10 @@ def train(config: TrainConfig, root: str | Path = "runs", resume: str | Path | N
           resume_without: tuple[str, ...] = ()) -> tuple[Path, bool]:  # fmt: skip
     """Train (or resume) a run; returns its folder and whether it finished. Ctrl-C saves a checkpoint and returns
     normally (not finished). Raises RunError for a run folder that cannot be made, locked, written or resumed."""
+    if getattr(config, "engine", "sb3") == "rllib":  # engine: rllib, Ray RLlib's training (magbot_rl.rllib)
+        from magbot_rl import rllib
+
+        return rllib.train(config, root, resume, command, progress_bar)
     if resume is not None:
         run_dir, named = resolve_resume(Path(resume))
     else:

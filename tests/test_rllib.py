@@ -1,0 +1,118 @@
+"""The Ray RLlib engine (magbot_rl/rllib.py, configs/*_rllib.yaml): config checks, a smoke training of PPO on Reach
+with a remote env runner, its checkpoints and their evaluation through eval.py's code path. The tests that need Ray
+skip where the rllib extra is not installed (pip install -e ".[rllib]")."""
+
+import json
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from magbot_rl.config import ConfigError, load_config
+
+ROOT = Path(__file__).resolve().parent.parent
+SKIP_REASON = 'the rllib extra is not installed (pip install -e ".[rllib]")'
+
+
+@pytest.fixture(scope="module")
+def ray_session():
+    pytest.importorskip("ray.rllib", reason=SKIP_REASON)
+    import ray
+
+    ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING")
+    yield
+    ray.shutdown()
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("runners.num_env_runner=2", "unknown config key 'runners.num_env_runner'; allowed keys in 'runners': ["),
+        ("engine=torch", "config key 'engine': 'torch' is not allowed; allowed: ['sb3', 'rllib']"),
+        ("algorithm.name=TQC", "config key 'algorithm.name': 'TQC' is not allowed; allowed: ['PPO', 'SAC']"),
+        ("algorithm.training.gamma=1.5", "config key 'algorithm.training.gamma': must be"),
+        ("algorithm.model.fcnet_hiddens=[64, 0]", "must be a list of layer sizes"),
+        ("env.kwargs.action_mode=bogus", "config key 'env.kwargs.action_mode'"),
+        ("ray.num_cpus=0", "config key 'ray.num_cpus': must be"),
+    ],
+)
+def test_rllib_config_errors_name_the_key(override, message):
+    with pytest.raises(ConfigError) as error:
+        load_config(ROOT / "configs/reach_ppo_rllib.yaml", [override])
+    assert message in str(error.value)
+
+
+def test_rllib_training_keys_come_from_rllib():
+    pytest.importorskip("ray.rllib", reason=SKIP_REASON)
+    with pytest.raises(ConfigError, match=r"unknown config key 'algorithm.training.learning_rate'; allowed for PPO: "
+                                          r"\[.*'lambda_', 'lr',"):  # fmt: skip
+        load_config(ROOT / "configs/reach_ppo_rllib.yaml", ["algorithm.training.learning_rate=0.001"])
+    assert load_config("reach_sac_rllib").algorithm.training["actor_lr"] == 0.0003
+
+
+def test_module_state_reader_refuses_anything_but_arrays(tmp_path):
+    from magbot_rl.rllib import read_module_state
+
+    good = tmp_path / "good.pkl"
+    good.write_bytes(pickle.dumps({"w": np.arange(3.0, dtype=np.float32)}))
+    np.testing.assert_array_equal(read_module_state(good)["w"], [0, 1, 2])
+    marker = tmp_path / "ran"
+    bad = tmp_path / "bad.pkl"
+    bad.write_bytes(b"cos\nsystem\n(S'touch " + str(marker).encode() + b"'\ntR.")  # os.system("touch ...")
+    with pytest.raises(ValueError, match="is not a NumPy array: refused"):
+        read_module_state(bad)
+    assert not marker.exists()
+
+
+def test_ppo_on_reach_trains_checkpoints_and_evaluates(ray_session, tmp_path, capsys):
+    """A few hundred steps of PPO with one remote env runner (a Ray worker that never imported envs), checkpointed
+    twice; eval.py evaluates the newest whole checkpoint deterministically, and the policy it rebuilds acts as
+    RLlib's own restored module does."""
+    import torch
+    from ray.rllib.core.columns import Columns
+    from ray.rllib.core.rl_module.rl_module import RLModule
+
+    from magbot_rl import rllib
+    from magbot_rl.evaluation import main as evaluate
+    from magbot_rl.training import checkpoints, train
+
+    overrides = ["total_timesteps=256", "checkpoint_every_steps=128", "runners.num_env_runners=1",
+                 "runners.num_envs_per_env_runner=1", "algorithm.training.train_batch_size_per_learner=128",
+                 "algorithm.training.minibatch_size=64", "algorithm.training.num_epochs=1",
+                 "algorithm.model.fcnet_hiddens=[32, 32]"]  # fmt: skip
+    config = load_config(ROOT / "configs/reach_ppo_rllib.yaml", overrides)
+    run_dir, finished = train(config, tmp_path, progress_bar=False)
+    assert finished
+    assert [steps for steps, _ in checkpoints(run_dir)] == [128, 256]
+    assert "iteration 2: 256/256 steps" in capsys.readouterr().out
+    progress = (run_dir / rllib.PROGRESS_FILE).read_text().splitlines()
+    assert progress[0].startswith("iteration,env_steps") and len(progress) == 3
+
+    report = tmp_path / "eval.json"
+    assert evaluate([str(run_dir), "--episodes", "2", "--json", str(report)]) == 0
+    metrics = json.loads(report.read_text())
+    assert metrics["episodes"] == 2 and metrics["deterministic"] and metrics["policy"].endswith("256_steps")
+    assert metrics["episode_length_mean"] == 100  # Reach's time limit: an untrained policy does not succeed
+
+    import gymnasium as gym
+
+    env = gym.make("envs:MagBot/Reach-v0", action_mode="gripper")
+    unit = run_dir / "checkpoints" / "256_steps"
+    policy = rllib.load_policy(unit, config, env.observation_space, env.action_space, deterministic=True)
+    observations = np.stack([env.reset(seed=seed)[0] for seed in range(4)])
+    ours = policy(observations)
+    np.testing.assert_array_equal(ours, policy(observations))  # deterministic
+    module_dir = unit / rllib.CHECKPOINT_DIR / "learner_group" / "learner" / "rl_module" / rllib.POLICY
+    reference = RLModule.from_checkpoint(module_dir)  # RLlib's own loading (which unpickles the module's class)
+    with torch.no_grad():
+        logits = reference.forward_inference({Columns.OBS: torch.as_tensor(observations)})[Columns.ACTION_DIST_INPUTS]
+    mean = reference.get_inference_action_dist_cls().from_logits(logits).to_deterministic().sample().numpy()
+    np.testing.assert_allclose(ours, np.clip(mean, -1, 1), atol=1e-6)
+
+    # A damaged newest checkpoint is skipped: eval.py takes the one before it.
+    state = module_dir / "module_state.pkl"
+    state.write_bytes(state.read_bytes()[:-8])
+    assert evaluate([str(run_dir), "--episodes", "1", "--json", str(report)]) == 0
+    assert json.loads(report.read_text())["policy"].endswith("128_steps")
+    assert "skipping checkpoint" in capsys.readouterr().err
