@@ -1,0 +1,85 @@
+"""Speed of the vector envs: env steps per second of the native vector env (envs/vector.py) beside Gymnasium's
+SyncVectorEnv and AsyncVectorEnv, for N envs of one task.
+
+Every vectoriser steps the same seeded random actions (episode ends and autoresets included). The timings are
+interleaved: each repeat times every vectoriser in turn for ``--steps`` vector steps, so that all of them share the
+machine's load of the moment; the table gives the medians over the repeats and the ratios to Sync. A second table
+gives the native env's scaling with its physics threads at one N.
+Run: ``python benchmarks/bench_vector.py [--task MagBot/Reach-v0] [--sizes 1 2 4 8 16] [--steps 50] [--repeats 3]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import envs  # noqa: F401  (registers the MagBot ids)
+from envs.vector import default_threads
+
+
+def make(task: str, kind: str, n: int, threads: int | None = None):
+    if kind == "native":
+        return gym.make_vec(task, n, vectorization_mode="vector_entry_point", num_threads=threads)
+    return gym.make_vec(task, n, vectorization_mode=kind)
+
+
+def steps_per_second(vector, actions: np.ndarray) -> float:
+    """Env steps per second (vector steps times N) over ``actions`` ``(steps, N, A)``."""
+    begin = time.perf_counter()
+    for action in actions:
+        vector.step(action)
+    return actions.shape[0] * vector.num_envs / (time.perf_counter() - begin)
+
+
+def measure(task: str, makers: dict, steps: int, repeats: int) -> dict[str, float]:
+    """Median env steps per second of each vectoriser (label -> factory), timed in turn in each repeat."""
+    vectors = {label: factory() for label, factory in makers.items()}
+    rng = np.random.default_rng(0)
+    space = next(iter(vectors.values())).action_space
+    for vector in vectors.values():
+        vector.reset(seed=0)
+        vector.step(rng.uniform(-1, 1, space.shape).astype(np.float32))  # warm-up (first-step checks)
+    rates = {label: [] for label in vectors}
+    for _ in range(repeats):
+        actions = rng.uniform(-1, 1, (steps, *space.shape)).astype(np.float32)
+        for label, vector in vectors.items():
+            rates[label].append(steps_per_second(vector, actions))
+    for vector in vectors.values():
+        vector.close()
+    return {label: statistics.median(values) for label, values in rates.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", default="MagBot/Reach-v0")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1, 2, 4, 8, 16])
+    parser.add_argument("--steps", type=int, default=50, help="vector steps per timing")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--threads-at", type=int, default=8, help="N of the thread-scaling table")
+    args = parser.parse_args()
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    print(f"{args.task}, {cores} cores; env steps per second (median of {args.repeats} x {args.steps} vector steps)")
+    print(f"{'N':>3} {'native':>8} {'sync':>8} {'async':>8} {'native/sync':>12} {'async/sync':>11}  native threads")
+    for n in args.sizes:
+        makers = {kind: (lambda kind=kind, n=n: make(args.task, kind, n)) for kind in ("native", "sync", "async")}
+        rate = measure(args.task, makers, args.steps, args.repeats)
+        print(f"{n:>3} {rate['native']:>8.0f} {rate['sync']:>8.0f} {rate['async']:>8.0f} "
+              f"{rate['native'] / rate['sync']:>12.2f} {rate['async'] / rate['sync']:>11.2f}  {default_threads(n)}",
+              flush=True)  # fmt: skip
+    n = args.threads_at
+    threads = sorted({0, 1, 2, cores, 2 * cores} - {None})
+    makers = {f"{t}": (lambda t=t: make(args.task, "native", n, t)) for t in threads}
+    makers["sync"] = lambda: make(args.task, "sync", n)
+    rate = measure(args.task, makers, args.steps, args.repeats)
+    print(f"\nnative env at N = {n} by physics threads (0: in the calling thread); env steps per second, ratio to sync")
+    for label in makers:
+        print(f"  {label:>5} {rate[label]:>8.0f} {rate[label] / rate['sync']:>6.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,175 @@
+"""The native vector env (envs/vector.py) against Gymnasium's SyncVectorEnv and SB3's DummyVecEnv, the
+independent references, step by step on the same seeds; and envs that pickle and deep-copy."""
+
+import copy
+import functools
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.env_util import make_vec_env
+
+import envs
+from envs.vector import MagBotVectorEnv
+from magbot_rl.multiagent import make_parallel_env
+from magbot_rl.native_vec import NativeVecEnv
+from magbot_rl.training import make_env
+
+TIME_LIMIT = 12  # steps: short, so that the runs below cross episode ends
+
+
+def assert_same(a, b, path="") -> None:
+    """Equal to the bit, through dicts and object arrays (final_obs, final_info)."""
+    if isinstance(a, dict):
+        assert set(a) == set(b), f"{path}: keys differ by {set(a) ^ set(b)}"
+        for key in a:
+            assert_same(a[key], b[key], f"{path}/{key}")
+    elif isinstance(a, np.ndarray) and a.dtype == object:
+        assert a.shape == b.shape, path
+        for x, y in zip(a, b):
+            assert_same(x, y, path)
+    elif isinstance(a, (tuple, list)) and a and not np.isscalar(a[0]):
+        assert len(a) == len(b), path
+        for x, y in zip(a, b):
+            assert_same(x, y, path)
+    else:
+        assert np.array_equal(np.asarray(a), np.asarray(b)), f"{path}: {a!r} != {b!r}"
+
+
+def actions(space: gym.Space, steps: int, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1, 1, (steps, *space.shape)).astype(np.float32)
+
+
+@pytest.mark.parametrize("env_id", envs.ENV_IDS)
+@pytest.mark.parametrize("mode", ["NextStep", "SameStep"])
+def test_native_steps_as_sync_does(env_id, mode):
+    sync = gym.make_vec(env_id, 3, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode},
+                        max_episode_steps=TIME_LIMIT)  # fmt: skip
+    native = gym.make_vec(env_id, 3, autoreset_mode=mode, max_episode_steps=TIME_LIMIT)
+    assert isinstance(native, MagBotVectorEnv) and native.metadata["autoreset_mode"].value == mode
+    assert native.single_observation_space == sync.single_observation_space
+    assert native.single_action_space == sync.single_action_space
+    assert_same(sync.reset(seed=[4, 11, 7]), native.reset(seed=[4, 11, 7]))
+    ended = 0
+    for action in actions(sync.action_space, 2 * TIME_LIMIT + 3):
+        expected, got = sync.step(action), native.step(action)
+        assert_same(expected, got)
+        ended += int(np.sum(expected[2] | expected[3]))
+    assert ended >= 3  # every env crossed an episode end (time limit or task)
+    sync.close()
+    native.close()
+
+
+@pytest.mark.parametrize("threads", [0, 1, 3])
+def test_any_thread_count_gives_the_same_steps(threads):
+    reference = gym.make_vec("MagBot/Transport-v0", 4, num_threads=2)
+    other = gym.make_vec("MagBot/Transport-v0", 4, num_threads=threads)
+    assert_same(reference.reset(seed=3), other.reset(seed=3))
+    for action in actions(reference.action_space, 15):
+        assert_same(reference.step(action), other.step(action))
+
+
+def test_reset_mask_and_disabled_autoreset():
+    sync = gym.make_vec("MagBot/Reach-v0", 3, vectorization_mode="sync", vector_kwargs={"autoreset_mode": "Disabled"},
+                        max_episode_steps=4)  # fmt: skip
+    native = gym.make_vec("MagBot/Reach-v0", 3, autoreset_mode="Disabled", max_episode_steps=4)
+    assert_same(sync.reset(seed=0), native.reset(seed=0))
+    for action in actions(sync.action_space, 4):
+        assert_same(sync.step(action), native.step(action))
+    with pytest.raises(RuntimeError, match=r"envs \[0, 1, 2\] have ended.*reset_mask"):
+        native.step(actions(native.action_space, 1)[0])
+    mask = np.array([True, False, True])
+    assert_same(sync.reset(options={"reset_mask": mask.copy()}), native.reset(options={"reset_mask": mask.copy()}))
+    with pytest.raises(RuntimeError, match=r"envs \[1\] have ended"):
+        native.step(actions(native.action_space, 1)[0])
+    with pytest.raises(ValueError, match="reset_mask"):
+        native.reset(options={"reset_mask": np.zeros(3, dtype=bool)})
+
+
+def test_a_bad_action_is_refused_before_any_env_moves():
+    native = gym.make_vec("MagBot/Reach-v0", 3)
+    with pytest.raises(RuntimeError, match="reset"):
+        native.step(np.zeros(native.action_space.shape, np.float32))
+    native.reset(seed=0)
+    before = [env.sim.data.qpos.copy() for env in native.envs]
+    bad = np.zeros(native.action_space.shape, np.float32)
+    bad[2, 1] = np.nan
+    with pytest.raises(ValueError, match=r"env 2: action contains NaN or inf at \[1\]"):
+        native.step(bad)
+    with pytest.raises(ValueError, match="one action per env"):
+        native.step(np.zeros((2, native.single_action_space.shape[0]), np.float32))
+    for env, qpos in zip(native.envs, before):
+        assert env.sim.time_s == 0.0 and np.array_equal(env.sim.data.qpos, qpos)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [({"num_threads": -1}, "num_threads"), ({"max_episode_steps": 0}, "max_episode_steps"),
+     ({"autoreset_mode": "sometimes"}, "autoreset_mode must be one of")],
+)  # fmt: skip
+def test_bad_vector_options_are_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        MagBotVectorEnv(2, "MagBot/Reach-v0", **kwargs)
+
+
+@pytest.mark.parametrize("env_id", ["MagBot/Reach-v0", "MagBot/PickPlace-v0"])
+def test_the_sb3_adapter_steps_as_dummy_vec_env_does(env_id):
+    kwargs = {"max_episode_steps": TIME_LIMIT}
+    dummy = make_vec_env(functools.partial(make_env, env_id, kwargs), n_envs=3, seed=7)
+    native = NativeVecEnv(env_id, 3, kwargs)
+    native.seed(7)
+    assert_same(dummy.reset(), native.reset())
+    assert_same(dummy.reset_infos, native.reset_infos)
+    dones = 0
+    for action in actions(gym.vector.utils.batch_space(dummy.action_space, 3), 2 * TIME_LIMIT + 2, seed=1):
+        (*expected, expected_infos), (*got, got_infos) = dummy.step(action), native.step(action)
+        assert_same(expected, got)
+        for info in expected_infos:
+            info.pop("episode", None)  # the Monitor's (the native env is monitored by a VecMonitor instead)
+        assert_same(expected_infos, got_infos)
+        assert_same(dummy.reset_infos, native.reset_infos)
+        dones += int(expected[2].sum())
+    assert dones >= 3
+
+
+def test_pickle_and_deepcopy_continue_bit_identically():
+    for env_id in envs.ENV_IDS:
+        env = gym.make(env_id)
+        env.reset(seed=2)
+        moves = actions(env.action_space, 16)
+        for action in moves[:6]:
+            env.step(action)
+        copies = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+        assert all(c.unwrapped.sim.data is not env.unwrapped.sim.data for c in copies)
+        for action in moves[6:]:
+            expected = env.step(action)
+            for other in copies:
+                assert_same(expected, other.step(action))
+
+
+@pytest.mark.parametrize("env_id, kwargs", [("magbot_movers_v0", {}), ("magbot_fleet_v0", {"task": "passage"})])
+def test_pettingzoo_envs_pickle_and_deepcopy(env_id, kwargs):
+    env = make_parallel_env(env_id, kwargs)
+    env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    moves = [{a: rng.uniform(-1, 1, env.action_space(a).shape).astype(np.float32) for a in env.possible_agents}
+             for _ in range(8)]  # fmt: skip
+    env.step(moves[0])
+    copies = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+    for move in moves[1:]:
+        if not env.agents:
+            break
+        move = {a: move[a] for a in env.agents}
+        expected = env.step(move)
+        for other in copies:
+            assert_same(expected, other.step(move))
+
+
+def test_a_vector_env_deep_copies_with_its_own_pool():
+    native = gym.make_vec("MagBot/Reach-v0", 2)
+    native.reset(seed=0)
+    twin = copy.deepcopy(native)
+    assert twin._pool is not native._pool
+    for action in actions(native.action_space, 5):
+        assert_same(native.step(action), twin.step(action))
