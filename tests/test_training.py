@@ -55,6 +55,9 @@ def checkpoint_steps(run_dir: Path) -> list[int]:
         # on-policy, normalised observations, two envs: 256 steps = 2 rollouts of 64 steps x 2 envs
         ("configs/reach_ppo.yaml", ["--set", "algorithm.kwargs.n_steps=64", "--set", "algorithm.kwargs.batch_size=64",
                                     "--set", "env.n_envs=2"]),
+        # the same through the native vector env (its SB3 adapter, one VecMonitor file continued on resume)
+        ("configs/reach_ppo.yaml", ["--set", "algorithm.kwargs.n_steps=64", "--set", "algorithm.kwargs.batch_size=64",
+                                    "--set", "env.n_envs=2", "--set", "env.vec_env=native"]),
         # off-policy with HER on the goal-conditioned pick-and-place
         ("configs/pickplace_her.yaml", ["--set", "algorithm.kwargs.learning_starts=250",
                                         "--set", "algorithm.kwargs.batch_size=32"]),
@@ -82,7 +85,9 @@ def test_train_checkpoint_resume_eval(tmp_path, config, extra):
         accumulator.Reload()
         tags = set(accumulator.Tags()["scalars"])
         assert {"task/success_rate", "task/reward_distance", "task/collisions_mover_mover"} <= tags
-    assert list((run_dir / "monitor").glob("*.monitor.csv"))
+    monitors = sorted(p.name for p in (run_dir / "monitor").glob("*.monitor.csv"))
+    assert monitors == (["native.monitor.csv"] if "env.vec_env=native" in extra else ["0.monitor.csv", "1.monitor.csv"]
+                        if "env.n_envs=2" in extra else ["0.monitor.csv"])  # fmt: skip
     assert checkpoint_steps(run_dir) == [128, 256]
     saved = yaml.safe_load((run_dir / "config.yaml").read_text())
     assert saved["total_timesteps"] == 256 and saved["env"]["id"] == load_config(ROOT / config).env.id
@@ -94,8 +99,12 @@ def test_train_checkpoint_resume_eval(tmp_path, config, extra):
         assert (run_dir / "checkpoints/256_steps/replay_buffer.pkl").is_file()
         assert not (run_dir / "checkpoints/128_steps/replay_buffer.pkl").exists()
 
+    episodes = {name: (run_dir / "monitor" / name).read_text().splitlines()[2:] for name in monitors}
     resumed = run("train.py", "--resume", str(run_dir), "--set", "total_timesteps=512", "--no-progress")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
+    for name, before in episodes.items():  # the monitor files were continued, not emptied
+        after = (run_dir / "monitor" / name).read_text().splitlines()[2:]
+        assert after[: len(before)] == before and len(after) > len(before), name
     assert run_folder(resumed.stdout) == run_dir
     assert checkpoint_steps(run_dir) == [128, 256, 384, 512]  # the step count continued from 256
     assert "trained 512 steps" in resumed.stdout
