@@ -17,26 +17,35 @@
     <default class="magbot">
       <joint armature="0.0001" damping="0.002"/>
       <equality solref="0.002 1" solimp="0.99 0.999 0.001"/>
-      <!-- contype 4 = MagBot parts; conaffinity: tiles (1), movers (2), MagBot parts (4), objects (16). The scene
-           builder excludes a MagBot's own parts and movers from its contacts by explicit body pairs. -->
-      <geom contype="4" conaffinity="23" rgba="0.85 0.85 0.8 1"/>
+      <!-- contype 4 = the gripper's arm and palm; conaffinity: tiles (1), movers (2), gripper parts (4), objects (16),
+           legs (32). The scene builder excludes a MagBot's own parts and movers from its contacts by explicit body
+           pairs. -->
+      <geom contype="4" conaffinity="55" rgba="0.85 0.85 0.8 1"/>
       <default class="visual">
         <geom contype="0" conaffinity="0" mass="0" group="2"/>
       </default>
-      <default class="link">
-        <geom type="capsule" size="0.007" rgba="0.9 0.45 0.1 1"/>
+      <!-- contype 32 = legs (platform, links, bases); conaffinity: movers (2), gripper parts (4), pads (8), objects (16),
+           legs (32), not the tiles: a leg's lowest point stays at least 4 mm above its mover's bottom face, whatever
+           the pose, which stays 1 mm above the tiles (tests/test_physics_cost.py), so the broadphase and narrowphase
+           never test these pairs (issue 13). -->
+      <default class="leg">
+        <geom contype="32" conaffinity="62"/>
+        <default class="link">
+          <geom type="capsule" size="0.007" rgba="0.9 0.45 0.1 1"/>
+        </default>
       </default>
       <default class="pad">
         <!-- The pad's 4 mm travel on its spring ends at a hard stop: MuJoCo's default soft limit let a finger
              closing on the cube push the pad 7.7 mm. -->
         <joint type="slide" range="-0.001 0.004" stiffness="1000" damping="1" solreflimit="0.002 1"
                solimplimit="0.9999 0.9999 0.001"/>
-        <!-- contype 8 = finger pads; conaffinity: tiles (1), movers (2), MagBot parts (4), pads (8), objects (16).
+        <!-- contype 8 = finger pads; conaffinity: tiles (1), movers (2), gripper parts (4), pads (8), objects (16),
+             legs (32).
              Near-rigid contacts, as the pad's own parameters (priority 1: not mixed with the other geom's; its
              friction is the larger anyway): the compliance is the spring above, and MuJoCo's soft friction lets a
              held load creep at a rate that grows with (1 - impedance) and the time constant. Mixed with the cube's
              defaults a 0.2 kg payload sank 0.94 mm in 10 s; with these 0.03 mm. -->
-        <geom type="box" contype="8" conaffinity="31" condim="4" friction="1.2 0.02 0.002" priority="1"
+        <geom type="box" contype="8" conaffinity="63" condim="4" friction="1.2 0.02 0.002" priority="1"
               solref="0.002 1" solimp="0.995 0.995 0.001" rgba="0.15 0.15 0.15 1"/>
       </default>
     </default>
@@ -44,7 +53,7 @@
   <worldbody>
     <body name="platform" pos="0 0 0.2" childclass="magbot">
       <freejoint name="platform"/>
-      <geom name="platform" type="box" size="0.08 0.075 0.012" pos="0 -0.01 -0.05" mass="0.62"/>
+      <geom name="platform" class="leg" type="box" size="0.08 0.075 0.012" pos="0 -0.01 -0.05" mass="0.62"/>
       <geom name="gear_housing" class="visual" type="cylinder" size="0.04 0.02" euler="0 1.5708 0"/>
       <site name="platform" size="0.005"/>
 
@@ -54,7 +63,7 @@
         <geom name="link1" class="link" fromto="0 0 0 0 0 -0.182" mass="0.09"/>
         <body name="base1" pos="0 0 -0.182">
           <joint name="base1" type="hinge" axis="0 1 0"/>
-          <geom name="base1" type="box" size="0.045 0.03 0.02" pos="-0.03 0 -0.034" mass="0.10"/>
+          <geom name="base1" class="leg" type="box" size="0.045 0.03 0.02" pos="-0.03 0 -0.034" mass="0.10"/>
           <body name="gear1" pos="-0.030 0 -0.05811">
             <joint name="gear1" type="hinge" axis="0 0 1"/>
             <geom name="gear1" class="visual" type="cylinder" size="0.03 0.002" pos="0 0 0.013" mass="0.05"
@@ -70,7 +79,7 @@
         <geom name="link2" class="link" fromto="0 0 0 0 0 -0.182" mass="0.09"/>
         <body name="base2" pos="0 0 -0.182">
           <joint name="base2" type="hinge" axis="0 1 0"/>
-          <geom name="base2" type="box" size="0.045 0.03 0.02" pos="0.03 0 -0.034" mass="0.10"/>
+          <geom name="base2" class="leg" type="box" size="0.045 0.03 0.02" pos="0.03 0 -0.034" mass="0.10"/>
           <body name="gear2" pos="0.030 0 -0.05811">
             <joint name="gear2" type="hinge" axis="0 0 1"/>
             <geom name="gear2" class="visual" type="cylinder" size="0.03 0.002" pos="0 0 0.013" mass="0.05"
@@ -86,7 +95,7 @@
         <geom name="link3" class="link" fromto="0 0 0 0 0 -0.11386" mass="0.09"/>
         <body name="base3" pos="0 0 -0.11386">
           <joint name="base3" type="hinge" axis="1 0 0"/>
-          <geom name="base3" type="box" size="0.03 0.045 0.025" pos="0 -0.032 -0.04" mass="0.10"/>
+          <geom name="base3" class="leg" type="box" size="0.03 0.045 0.025" pos="0 -0.032 -0.04" mass="0.10"/>
           <body name="gear3" pos="0 -0.032 -0.06801">
             <joint name="gear3" type="hinge" axis="0 0 1"/>
             <geom name="gear3" class="visual" type="cylinder" size="0.03 0.002" pos="0 0 0.013" mass="0.05"

@@ -30,9 +30,10 @@
       <joint name="alpha" type="hinge" axis="1 0 0"/>
       <joint name="beta" type="hinge" axis="0 1 0"/>
       <joint name="gamma" type="hinge" axis="0 0 1"/>
-      <!-- contype 2 = movers; conaffinity: tiles (1), movers (2), MagBot parts (4), pads (8), objects (16). -->
+      <!-- contype 2 = movers; conaffinity: tiles (1), movers (2), gripper parts (4), pads (8), objects (16), MagBot
+           legs (32). -->
       <geom name="shell" type="box" size="0.0775 0.0775 0.006" pos="0 0 0.006" mass="1.26" contype="2"
-            conaffinity="31" rgba="0.55 0.57 0.6 1"/>
+            conaffinity="63" rgba="0.55 0.57 0.6 1"/>
       <geom name="marker" type="box" size="0.01 0.03 0.0005" pos="0.05 0 0.0122" contype="0" conaffinity="0"
             mass="0" rgba="0.9 0.6 0.1 1"/>
       <site name="frame" pos="0 0 0" size="0.005"/>

@@ -2,7 +2,7 @@
   <compiler angle="radian"/>
 
   <option timestep="0.001" impratio="10" integrator="implicitfast" cone="elliptic">
-    <flag autoreset="disable"/>
+    <flag autoreset="disable" island="disable"/>
   </option>
 
   <visual>
@@ -76,18 +76,21 @@
     <default class="magbot0/main">
       <default class="magbot0/magbot">
         <joint armature="0.0001" damping="0.002"/>
-        <geom contype="4" conaffinity="23" rgba="0.85 0.85 0.8 1"/>
+        <geom contype="4" conaffinity="55" rgba="0.85 0.85 0.8 1"/>
 
         <equality solref="0.002" solimp="0.99 0.999"/>
         <default class="magbot0/visual">
           <geom contype="0" conaffinity="0" group="2"/>
         </default>
-        <default class="magbot0/link">
-          <geom size="0.007 0 0" type="capsule" rgba="0.9 0.45 0.1 1"/>
+        <default class="magbot0/leg">
+          <geom contype="32" conaffinity="62"/>
+          <default class="magbot0/link">
+            <geom size="0.007 0 0" type="capsule" rgba="0.9 0.45 0.1 1"/>
+          </default>
         </default>
         <default class="magbot0/pad">
           <joint type="slide" solreflimit="0.002" solimplimit="0.9999 0.9999" stiffness="1000" range="-0.001 0.004" damping="1"/>
-          <geom type="box" contype="8" conaffinity="31" condim="4" priority="1" friction="1.2 0.02 0.002" solref="0.002" solimp="0.995 0.995" rgba="0.15 0.15 0.15 1"/>
+          <geom type="box" contype="8" conaffinity="63" condim="4" priority="1" friction="1.2 0.02 0.002" solref="0.002" solimp="0.995 0.995" rgba="0.15 0.15 0.15 1"/>
         </default>
       </default>
     </default>
@@ -166,7 +169,7 @@
       <joint name="mover0/alpha" axis="1 0 0"/>
       <joint name="mover0/beta" axis="0 1 0"/>
       <joint name="mover0/gamma"/>
-      <geom name="mover0/shell" size="0.0775 0.0775 0.006" pos="0 0 0.006" type="box" contype="2" conaffinity="31" rgba="0.55 0.57 0.6 1" mass="1.26"/>
+      <geom name="mover0/shell" size="0.0775 0.0775 0.006" pos="0 0 0.006" type="box" contype="2" conaffinity="63" rgba="0.55 0.57 0.6 1" mass="1.26"/>
       <geom name="mover0/marker" size="0.01 0.03 0.0005" pos="0.05 0 0.0122" type="box" contype="0" conaffinity="0" rgba="0.9 0.6 0.1 1" mass="0"/>
       <site name="mover0/frame"/>
     </body>
@@ -177,7 +180,7 @@
       <joint name="mover1/alpha" axis="1 0 0"/>
       <joint name="mover1/beta" axis="0 1 0"/>
       <joint name="mover1/gamma"/>
-      <geom name="mover1/shell" size="0.0775 0.0775 0.006" pos="0 0 0.006" type="box" contype="2" conaffinity="31" rgba="0.55 0.57 0.6 1" mass="1.26"/>
+      <geom name="mover1/shell" size="0.0775 0.0775 0.006" pos="0 0 0.006" type="box" contype="2" conaffinity="63" rgba="0.55 0.57 0.6 1" mass="1.26"/>
       <geom name="mover1/marker" size="0.01 0.03 0.0005" pos="0.05 0 0.0122" type="box" contype="0" conaffinity="0" rgba="0.9 0.6 0.1 1" mass="0"/>
       <site name="mover1/frame"/>
     </body>
@@ -188,13 +191,13 @@
       <joint name="mover2/alpha" axis="1 0 0"/>
       <joint name="mover2/beta" axis="0 1 0"/>
       <joint name="mover2/gamma"/>
-      <geom name="mover2/shell" size="0.0775 0.0775 0.006" pos="0 0 0.006" type="box" contype="2" conaffinity="31" rgba="0.55 0.57 0.6 1" mass="1.26"/>
+      <geom name="mover2/shell" size="0.0775 0.0775 0.006" pos="0 0 0.006" type="box" contype="2" conaffinity="63" rgba="0.55 0.57 0.6 1" mass="1.26"/>
       <geom name="mover2/marker" size="0.01 0.03 0.0005" pos="0.05 0 0.0122" type="box" contype="0" conaffinity="0" rgba="0.9 0.6 0.1 1" mass="0"/>
       <site name="mover2/frame"/>
     </body>
     <body name="magbot0/platform" childclass="magbot0/magbot" pos="0 0 0.2">
       <joint name="magbot0/platform" type="free" armature="0" damping="0"/>
-      <geom name="magbot0/platform" size="0.08 0.075 0.012" pos="0 -0.01 -0.05" type="box" mass="0.62"/>
+      <geom name="magbot0/platform" class="magbot0/leg" size="0.08 0.075 0.012" pos="0 -0.01 -0.05" type="box" mass="0.62"/>
       <geom name="magbot0/gear_housing" class="magbot0/visual" size="0.04 0.02" quat="0.707105 0 0.707108 0" type="cylinder" mass="0"/>
       <site name="magbot0/platform"/>
       <body name="magbot0/link1" pos="-0.066 0 -0.0484">
@@ -202,7 +205,7 @@
         <geom name="magbot0/link1" class="magbot0/link" size="0.007 0.091" pos="0 0 -0.091" mass="0.09"/>
         <body name="magbot0/base1" pos="0 0 -0.182">
           <joint name="magbot0/base1" axis="0 1 0"/>
-          <geom name="magbot0/base1" size="0.045 0.03 0.02" pos="-0.03 0 -0.034" type="box" mass="0.1"/>
+          <geom name="magbot0/base1" class="magbot0/leg" size="0.045 0.03 0.02" pos="-0.03 0 -0.034" type="box" mass="0.1"/>
           <body name="magbot0/gear1" pos="-0.03 0 -0.05811">
             <joint name="magbot0/gear1"/>
             <geom name="magbot0/gear1" class="magbot0/visual" size="0.03 0.002" pos="0 0 0.013" type="cylinder" rgba="0.3 0.5 0.9 1" mass="0.05"/>
@@ -215,7 +218,7 @@
         <geom name="magbot0/link2" class="magbot0/link" size="0.007 0.091" pos="0 0 -0.091" mass="0.09"/>
         <body name="magbot0/base2" pos="0 0 -0.182">
           <joint name="magbot0/base2" axis="0 1 0"/>
-          <geom name="magbot0/base2" size="0.045 0.03 0.02" pos="0.03 0 -0.034" type="box" mass="0.1"/>
+          <geom name="magbot0/base2" class="magbot0/leg" size="0.045 0.03 0.02" pos="0.03 0 -0.034" type="box" mass="0.1"/>
           <body name="magbot0/gear2" pos="0.03 0 -0.05811">
             <joint name="magbot0/gear2"/>
             <geom name="magbot0/gear2" class="magbot0/visual" size="0.03 0.002" pos="0 0 0.013" type="cylinder" rgba="0.3 0.5 0.9 1" mass="0.05"/>
@@ -228,7 +231,7 @@
         <geom name="magbot0/link3" class="magbot0/link" size="0.007 0.05693" pos="0 0 -0.05693" mass="0.09"/>
         <body name="magbot0/base3" pos="0 0 -0.11386">
           <joint name="magbot0/base3" axis="1 0 0"/>
-          <geom name="magbot0/base3" size="0.03 0.045 0.025" pos="0 -0.032 -0.04" type="box" mass="0.1"/>
+          <geom name="magbot0/base3" class="magbot0/leg" size="0.03 0.045 0.025" pos="0 -0.032 -0.04" type="box" mass="0.1"/>
           <body name="magbot0/gear3" pos="0 -0.032 -0.06801">
             <joint name="magbot0/gear3"/>
             <geom name="magbot0/gear3" class="magbot0/visual" size="0.03 0.002" pos="0 0 0.013" type="cylinder" rgba="0.9 0.3 0.3 1" mass="0.05"/>

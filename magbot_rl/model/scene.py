@@ -310,6 +310,11 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
     # Bad physics must not silently restart the scene (time included): the simulation counts MuJoCo's warnings
     # and the env ends the episode on them.
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
+    if len(config.magbots) + len(config.free_movers) <= 1:
+        # Constraint islands solve independent groups of bodies apart; a MagBot's welds tie it and its movers into
+        # one, so with a single agent finding the islands is 5 % of a step for nothing (issue 13). The solution is
+        # the same: only the order of the floating-point work differs.
+        spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_ISLAND
     spec.visual.global_.offwidth, spec.visual.global_.offheight = OFFSCREEN_SIZE_PX
     size_x, size_y = config.layout.size_m
     centre = np.array([size_x / 2, size_y / 2, 0.0])
@@ -356,8 +361,7 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
     for c, cube in enumerate(config.cubes):
         frame = spec.worldbody.add_frame(pos=list(cube.position_m), quat=list(cube.quat))
         spec.attach(cube_spec.copy(), prefix=f"cube{c}/", frame=frame)
-        for half in ("white_half", "red_half"):
-            spec.geom(f"cube{c}/{half}").mass = cube.mass_kg / 2
+        spec.geom(f"cube{c}/box").mass = cube.mass_kg
 
     pedestal_spec = mujoco.MjSpec.from_file(str(ASSETS / "pedestal.xml"))
     for p, pedestal in enumerate(config.pedestals):
