@@ -103,6 +103,7 @@ VALUE_RULES: dict[str, Rule] = {
     "checkpoint_every_steps": Rule(low=0),
     "seed": Rule(low=0, high=2**31 - 1),  # RLlib adds the runner index to it
     "eval.episodes": AT_LEAST_ONE,
+    "torch_threads": AT_LEAST_ONE,
     "runners.num_env_runners": Rule(low=0),
     "runners.num_envs_per_env_runner": AT_LEAST_ONE,
     "runners.num_cpus_per_env_runner": AT_LEAST_ONE,
@@ -157,6 +158,9 @@ class RLlibConfig:
     eval: RLlibEvalSection = field(default_factory=RLlibEvalSection)
     seed: int = 0  # RLlib's seed (each env runner adds its index)
     device: str = "cpu"  # the learners' torch device: "cpu" or "cuda" (one GPU per learner)
+    # CPU threads for torch in the driver (its learner and env runner; Ray gives remote actors one per CPU they
+    # hold): more than one on a busy machine made SAC's updates 5x slower here
+    torch_threads: int = 1
     ray: RaySection = field(default_factory=RaySection)
 
     def to_dict(self) -> dict:
@@ -348,6 +352,9 @@ def connect(config: RLlibConfig) -> bool:
     if address:
         ray.init(address=address, runtime_env=runtime_env, logging_level="WARNING")
     else:
+        # Ray runs its workers at niceness 15; the env runners are this training's sampling, not background work,
+        # and at 15 they starved on a busy machine (RLlib's sample calls timed out).
+        os.environ.setdefault("RAY_worker_niceness", "0")
         ray.init(num_cpus=config.ray.num_cpus, include_dashboard=False, runtime_env=runtime_env,
                  logging_level="WARNING")  # fmt: skip
     return True
@@ -460,6 +467,9 @@ def _train_locked(config: RLlibConfig, run_dir: Path, resuming: bool, named: Pat
             log.write((command or " ".join(shlex.quote(a) for a in sys.argv)) + "\n")
     except OSError as error:
         raise RunError(f"cannot write in the run folder {str(run_dir)!r}: {error.strerror or error}") from None
+    import torch
+
+    torch.set_num_threads(config.torch_threads)
     started_ray = connect(config)
     algo = None
     try:

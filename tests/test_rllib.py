@@ -110,9 +110,18 @@ def test_ppo_on_reach_trains_checkpoints_and_evaluates(ray_session, tmp_path, ca
     mean = reference.get_inference_action_dist_cls().from_logits(logits).to_deterministic().sample().numpy()
     np.testing.assert_allclose(ours, np.clip(mean, -1, 1), atol=1e-6)
 
+    # train.py --resume goes on from the newest checkpoint and its step count.
+    from magbot_rl.training import main as train_main
+
+    assert train_main(["--resume", str(run_dir), "--set", "total_timesteps=384", "--no-eval", "--no-progress"]) == 0
+    assert [steps for steps, _ in checkpoints(run_dir)] == [128, 256, 384]
+    out = capsys.readouterr().out
+    assert "resuming from" in out and "iteration 3: 384/384 steps" in out
+    assert len((run_dir / rllib.PROGRESS_FILE).read_text().splitlines()) == 4
+
     # A damaged newest checkpoint is skipped: eval.py takes the one before it.
-    state = module_dir / "module_state.pkl"
+    state = run_dir / "checkpoints" / "384_steps" / module_dir.relative_to(unit) / "module_state.pkl"
     state.write_bytes(state.read_bytes()[:-8])
     assert evaluate([str(run_dir), "--episodes", "1", "--json", str(report)]) == 0
-    assert json.loads(report.read_text())["policy"].endswith("128_steps")
+    assert json.loads(report.read_text())["policy"].endswith("256_steps")
     assert "skipping checkpoint" in capsys.readouterr().err
