@@ -11,9 +11,11 @@ colliding with the tiles, the cube as two colliding halves, constraint islands o
 - contacts, constraint rows and solver iterations per step;
 - how far the new model's trajectories leave the old one's under the same controls (gripper point and cube centre).
 
-Run: ``python benchmarks/bench_physics_step.py [--episodes 3] [--repeats 3]``. For an instruction count free of
-the machine's load: ``--save FILE`` writes the recordings, and ``--replay-only old|new --load FILE`` only replays
-them, e.g. under ``valgrind --tool=callgrind --toggle-collect=mj_step``.
+Run: ``python benchmarks/bench_physics_step.py [--episodes 3] [--repeats 3] [--try movers_off_tiles ...]``; ``--try``
+adds edits of the new model that were tried and not kept (:data:`TRIALS`) as further columns. For instruction counts,
+free of the machine's load: ``--save rec.npz --replay-only new`` records once, then
+``valgrind --tool=callgrind --toggle-collect=mj_step python benchmarks/bench_physics_step.py --load rec.npz
+--replay-only old --scene MagBot/Reach-v0`` counts only the replay's ``mj_step`` (divide by the recorded steps).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import argparse
 import copy
 import statistics
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -109,6 +112,8 @@ TRIALS = {
                _set_option("jacobian", mujoco.mjtJacobian.mjJAC_SPARSE)),
     "no_warmstart": ("solver warm start off", _disable(mujoco.mjtDisableBit.mjDSBL_WARMSTART)),
     "tolerance_1e-6": ("solver tolerance 1e-6 instead of 1e-8", _set_option("tolerance", 1e-6)),
+    "contacts_off": ("no contacts at all: a bound on what collision pruning can give, not a candidate",
+                     _disable(mujoco.mjtDisableBit.mjDSBL_CONTACT)),
 }  # fmt: skip
 
 
@@ -201,14 +206,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=3, help="expert episodes per scene (seeds 1000..)")
     parser.add_argument("--repeats", type=int, default=3, help="passes over the recorded chunks")
-    parser.add_argument("--save", help="write the recordings to this .npz file")
+    parser.add_argument("--save", help="add the recordings to this .npz file")
     parser.add_argument("--load", help="read the recordings from this .npz file instead of running the experts")
     parser.add_argument(
         "--replay-only", choices=("old", "new", *TRIALS), help="only replay the recordings on one model"
     )
     parser.add_argument("--try", dest="try_", nargs="+", choices=TRIALS, help="also time these edits of the new model")
+    parser.add_argument("--scene", choices=SCENES, help="only this scene")
     args = parser.parse_args()
-    for env_id in SCENES:
+    for env_id in [args.scene] if args.scene else SCENES:
         if args.load:
             stored = np.load(args.load, allow_pickle=True)
             scene = stored[f"{env_id}/scene"].item()
@@ -216,7 +222,7 @@ def main() -> None:
         else:
             scene, recordings = record(env_id, args.episodes, seed=1000)
         if args.save:
-            saved = dict(np.load(args.save, allow_pickle=True)) if env_id != SCENES[0] else {}
+            saved = dict(np.load(args.save, allow_pickle=True)) if Path(args.save).exists() else {}
             saved[f"{env_id}/scene"] = np.array(scene, dtype=object)
             for index, key in enumerate(("starts", "controls", "body_pos")):
                 saved[f"{env_id}/{key}"] = np.array([recording[index] for recording in recordings], dtype=object)
