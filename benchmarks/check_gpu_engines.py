@@ -328,7 +328,8 @@ def planned_run(task: type[Task], steps: int) -> Run:
 @dataclass
 class Result:
     """An engine's run of a :class:`Run`: qpos after each step ``(steps, nq)``, seconds of the first call
-    (compilation included), seconds per step after it, and the contact and constraint sizes it worked with."""
+    (compilation included: XLA's for MJX, plus a first run with impl="warp"; MuJoCo Warp: its first step, which
+    builds or loads the kernels), seconds per step after it, and the contact and constraint sizes it worked with."""
 
     qpos: np.ndarray
     first_s: float
@@ -353,16 +354,16 @@ def mj_step_run(model: mujoco.MjModel, run: Run) -> Result:
     return Result(qpos, seconds, seconds, f"at most {ncon} contacts and {nefc} constraint rows in a step")
 
 
-def mjx_run(model: mujoco.MjModel, run: Run) -> Result:
+def mjx_run(model: mujoco.MjModel, run: Run, impl: str = "jax") -> Result:
     """The run through jitted ``mjx.step`` (one ``lax.scan`` over the controls); ``first_s`` is the tracing and XLA
-    compilation alone."""
+    compilation (with impl="warp" also a first run, which builds Warp's kernels)."""
     import jax
     from mujoco import mjx
 
     data = mujoco.MjData(model)
     data.qpos[:], data.qvel[:] = run.qpos, run.qvel
     mujoco.mj_forward(model, data)
-    model_x, data_x = mjx.put_model(model, impl="jax"), mjx.put_data(model, data, impl="jax")
+    model_x, data_x = mjx.put_model(model, impl=impl), mjx.put_data(model, data, impl=impl)
 
     def one_step(state, ctrl):
         stepped = mjx.step(model_x, state.replace(ctrl=ctrl))
@@ -371,15 +372,19 @@ def mjx_run(model: mujoco.MjModel, run: Run) -> Result:
         return stepped, stepped.qpos
 
     rollout = jax.jit(lambda state, ctrl: jax.lax.scan(one_step, state, ctrl)[1])
-    ctrl = jax.numpy.asarray(run.ctrl)
+    ctrl = jax.numpy.asarray(run.ctrl, dtype=data_x.ctrl.dtype)  # float32 under impl="warp"
     begin = time.perf_counter()
     compiled = rollout.lower(data_x, ctrl).compile()
+    if impl == "warp":  # Warp builds its kernels at their first launch, not in XLA's compilation
+        jax.block_until_ready(compiled(data_x, ctrl))
     first = time.perf_counter() - begin
     begin = time.perf_counter()
     qpos = np.asarray(jax.block_until_ready(compiled(data_x, ctrl)))
     seconds = (time.perf_counter() - begin) / len(run.ctrl)
-    impl = data_x._impl  # MJX sizes its contact and constraint arrays once, for every candidate geom pair
-    return Result(qpos, first, seconds, f"{impl.ncon} contacts and {impl.nefc} constraint rows in every step")
+    if impl != "jax":
+        return Result(qpos, first, seconds, "sizes as MuJoCo Warp's")
+    sizes = data_x._impl  # MJX sizes its contact and constraint arrays once, for every candidate geom pair
+    return Result(qpos, first, seconds, f"{sizes.ncon} contacts and {sizes.nefc} constraint rows in every step")
 
 
 def warp_run(model: mujoco.MjModel, run: Run) -> Result:
@@ -464,7 +469,7 @@ def main() -> None:
     args = parser.parse_args()
     print(f"mujoco {mujoco.__version__}, numpy {np.__version__}, {os.cpu_count()} CPUs")
     factories = {"mjx": lambda: mjx_engine("jax"), "mjx-warp": lambda: mjx_engine("warp"), "warp": warp_engine}
-    runners = {"mjx": mjx_run, "warp": warp_run}
+    runners = {"mjx": mjx_run, "mjx-warp": lambda model, run: mjx_run(model, run, "warp"), "warp": warp_run}
     results = []
     for key in args.engines:
         engine = factories[key]()
@@ -478,9 +483,6 @@ def main() -> None:
             if changes is None or args.no_trajectory:
                 continue
             model = variant_spec(task, changes).compile()
-            if key not in runners:
-                print(f"  trajectory: not run here ({key} steps through JAX's FFI on a CUDA device only)")
-                continue
             run = planned_run(task, args.steps)
             reference = mj_step_run(model, run)
             try:
@@ -492,7 +494,7 @@ def main() -> None:
             print(f"  trajectory: {args.steps} steps of {model.opt.timestep * 1e3:g} ms, suite planner's controls")
             results.append((key, task_name, report_deviation(model, result.qpos, reference.qpos)))
             print(f"    mj_step: {reference.step_s * 1e6:.0f} us/step, {reference.sizes}")
-            print(f"    {key}: {result.first_s:.1f} s to compile (Warp: the first step), then "
+            print(f"    {key}: first call (compiling) {result.first_s:.1f} s, then "
                   f"{result.step_s * 1e6:.0f} us/step ({result.step_s / reference.step_s:.0f}x mj_step, one world), "
                   f"{result.sizes}")  # fmt: skip
     if results:
