@@ -220,6 +220,9 @@ def mjx_engine(impl: str) -> Engine | str:
     try:
         import jax
         from mujoco import mjx
+
+        if impl == "warp":
+            import mujoco_warp  # noqa: F401  (MJX's warp implementation calls it)
     except ImportError as error:
         return f"skipped: {error} (pip install -e '.[mjx]')"
     jax.config.update("jax_enable_x64", True)  # compared with mj_step in float64
