@@ -241,21 +241,21 @@ def main() -> None:
         seconds, timer_us = timings(models, chunks(recordings, models["old"]), args.repeats)
         n_steps = sum(len(recording[1]) for recording in recordings)
         print(f"\n{env_id}: {len(recordings)} expert episodes, {n_steps} physics steps, {args.repeats} passes")
-        header = "".join(f"{name:>16s}" for name in models)
+        header = "".join(f"{name:>18s}" for name in models)
         print(f"  {'':28s}{header}")
-        rate = "".join(f"{CHUNK_STEPS / statistics.median(values):16.0f}" for values in seconds.values())
+        rate = "".join(f"{CHUNK_STEPS / statistics.median(values):18.0f}" for values in seconds.values())
         print(f"  {'steps/s of one core':28s}{rate}")
         old = np.array(seconds["old"])
-        speedup = "".join(f"{statistics.median(old / np.array(values)):16.3f}" for values in seconds.values())
+        speedup = "".join(f"{statistics.median(old / np.array(values)):18.3f}" for values in seconds.values())
         print(f"  {'speed-up over old':28s}{speedup}")
         print("  MuJoCo timers (us/step):")
         for t in TIMERS:
-            print(f"  {t.lower():28s}" + "".join(f"{timer_us[name][t]:16.2f}" for name in models))
+            print(f"  {t.lower():28s}" + "".join(f"{timer_us[name][t]:18.2f}" for name in models))
         stats, paths = {}, {}
         for name, model in models.items():
             stats[name], paths[name] = step_statistics(model, recordings)
         for key in ("contacts", "rows", "iterations"):
-            print(f"  {key + ' per step':28s}" + "".join(f"{stats[name][key]:16.2f}" for name in models))
+            print(f"  {key + ' per step':28s}" + "".join(f"{stats[name][key]:18.2f}" for name in models))
         for name in list(models)[1:]:
             gripper = np.linalg.norm(paths[name][:, :3] - paths["old"][:, :3], axis=1).max()
             cube = np.linalg.norm(paths[name][:, 3:] - paths["old"][:, 3:], axis=1).max()
