@@ -202,6 +202,30 @@ def step_statistics(model: mujoco.MjModel, recordings) -> tuple[dict[str, float]
     return {"contacts": mean[0], "rows": mean[1], "iterations": mean[2]}, np.array(path)
 
 
+def candidate_pairs(model: mujoco.MjModel) -> int:
+    """Geom pairs that MuJoCo's filters let through to a distance test: on different bodies that are not both fixed
+    to the world or welded parent and child, passing the contype/conaffinity test, their bodies not excluded (MJX
+    reserves contacts for each of these in every step)."""
+    excluded = {(int(sig) >> 16, int(sig) & 0xFFFF) for sig in model.exclude_signature}
+    weld, parent = model.body_weldid, model.body_parentid
+    geoms = [g for g in range(model.ngeom) if model.geom_contype[g] or model.geom_conaffinity[g]]
+    count = 0
+    for i, a in enumerate(geoms):
+        for b in geoms[i + 1 :]:
+            body_a, body_b = sorted((int(model.geom_bodyid[a]), int(model.geom_bodyid[b])))
+            weld_a, weld_b = weld[body_a], weld[body_b]
+            if weld_a == weld_b or (
+                weld_a and weld_b and (weld_a == weld[parent[weld_b]] or weld_b == weld[parent[weld_a]])
+            ):
+                continue
+            if not (
+                model.geom_contype[a] & model.geom_conaffinity[b] or model.geom_contype[b] & model.geom_conaffinity[a]
+            ):
+                continue
+            count += (body_a, body_b) not in excluded
+    return count
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=3, help="expert episodes per scene (seeds 1000..)")
@@ -254,6 +278,7 @@ def main() -> None:
         stats, paths = {}, {}
         for name, model in models.items():
             stats[name], paths[name] = step_statistics(model, recordings)
+        print(f"  {'candidate geom pairs':28s}" + "".join(f"{candidate_pairs(model):18d}" for model in models.values()))
         for key in ("contacts", "rows", "iterations"):
             print(f"  {key + ' per step':28s}" + "".join(f"{stats[name][key]:18.2f}" for name in models))
         for name in list(models)[1:]:
