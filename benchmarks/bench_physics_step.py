@@ -7,7 +7,7 @@ colliding with the tiles, the cube as two colliding halves, constraint islands o
 
 - steps per second of one core (CPU time of this thread), old and new, and the speed-up: the median of the ratios
   of 500-step chunks run back to back on both models, so that both see the machine's load of the moment;
-- MuJoCo's own timers (``data.timer``, wall clock, microseconds per step; the least of the chunks' figures);
+- MuJoCo's own timers (``data.timer``, wall clock, microseconds per step, of each model's quickest pass);
 - contacts, constraint rows and solver iterations per step;
 - how far the new model's trajectories leave the old one's under the same controls (gripper point and cube centre).
 
@@ -165,22 +165,28 @@ def replay(model: mujoco.MjModel, data: mujoco.MjData, controls: np.ndarray) -> 
 
 
 def timings(models: dict[str, mujoco.MjModel], pieces, repeats: int) -> tuple[dict, dict]:
-    """CPU seconds per chunk and the least of the chunks' MuJoCo timers (us per step), per model."""
+    """CPU seconds per chunk, and per model MuJoCo's timers (us per step) of its quickest pass over all chunks."""
     datas = {name: mujoco.MjData(model) for name, model in models.items()}
     seconds = {name: [] for name in models}
-    timer_us = {name: {} for name in models}
+    passes = {name: [] for name in models}  # per pass: timer seconds summed over the chunks
+    n_steps = sum(len(controls) for _, controls, _ in pieces)
     for _ in range(repeats):
+        for name in models:
+            passes[name].append(dict.fromkeys(TIMERS, 0.0))
         for state, controls, body_pos in pieces:
             for name, model in models.items():  # back to back: both share the load of the moment
                 data = datas[name]
                 begin_episode(model, data, state, body_pos)
-                before = {t: data.timer[getattr(mujoco.mjtTimer, f"mjTIMER_{t}")].duration for t in TIMERS}
+                before = [data.timer[getattr(mujoco.mjtTimer, f"mjTIMER_{t}")].duration for t in TIMERS]
                 begin = time.thread_time()
                 replay(model, data, controls)
                 seconds[name].append(time.thread_time() - begin)
-                for t in TIMERS:
-                    spent = (data.timer[getattr(mujoco.mjtTimer, f"mjTIMER_{t}")].duration - before[t]) / len(controls)
-                    timer_us[name][t] = min(timer_us[name].get(t, np.inf), spent * 1e6)
+                for t, start in zip(TIMERS, before):
+                    passes[name][-1][t] += data.timer[getattr(mujoco.mjtTimer, f"mjTIMER_{t}")].duration - start
+    timer_us = {}
+    for name, totals in passes.items():
+        quickest = min(totals, key=lambda pass_: pass_["STEP"])
+        timer_us[name] = {t: quickest[t] / n_steps * 1e6 for t in TIMERS}
     return seconds, timer_us
 
 
