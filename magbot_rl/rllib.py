@@ -306,8 +306,9 @@ def _success_callback_class():
     return SuccessRate
 
 
-def algorithm_config(config: RLlibConfig):
-    """RLlib's AlgorithmConfig of a config (the env id as registered by :func:`register_envs`)."""
+def algorithm_config(config: RLlibConfig, multi_agent: bool = True):
+    """RLlib's AlgorithmConfig of a config (the env id as registered by :func:`register_envs`); ``multi_agent``
+    False leaves out a PettingZoo env's policy mapping (to build its one module's spec alone)."""
     from magbot_rl.multiagent import is_parallel_env
 
     r = config.runners
@@ -326,7 +327,9 @@ def algorithm_config(config: RLlibConfig):
         .callbacks(_success_callback_class())
         .debugging(seed=config.seed, log_level="WARN")
     )
-    if is_parallel_env(config.env.id):  # one module for every agent (parameter sharing, as the SB3 engine does)
+    if multi_agent and is_parallel_env(
+        config.env.id
+    ):  # one module for every agent (parameter sharing, as the SB3 engine does)
         algo_config = algo_config.multi_agent(policies={SHARED_POLICY}, policy_mapping_fn=_shared_policy_of)
     return algo_config
 
@@ -605,8 +608,8 @@ def load_policy(unit: Path, config: RLlibConfig, observation_space, action_space
     flat_space = gym.spaces.flatten_space(observation_space) if isinstance(observation_space, gym.spaces.Dict) else None
     state_file = unit / CHECKPOINT_DIR / "learner_group" / "learner" / "rl_module" / module_id / "module_state.pkl"
     state = read_module_state(state_file)
-    spec = algorithm_config(config).get_rl_module_spec(
-        spaces={module_id: (flat_space or observation_space, action_space)}, inference_only=True
+    spec = algorithm_config(config, multi_agent=False).get_rl_module_spec(
+        spaces={POLICY: (flat_space or observation_space, action_space)}, inference_only=True
     )
     module = spec.build()
     try:

@@ -125,3 +125,19 @@ def test_ppo_on_reach_trains_checkpoints_and_evaluates(ray_session, tmp_path, ca
     assert evaluate([str(run_dir), "--episodes", "1", "--json", str(report)]) == 0
     assert json.loads(report.read_text())["policy"].endswith("256_steps")
     assert "skipping checkpoint" in capsys.readouterr().err
+
+
+def test_ppo_on_the_movers_pettingzoo_env(ray_session, tmp_path):
+    """One PPO policy shared by the three mover agents through RLlib's ParallelPettingZooEnv, evaluated per agent."""
+    from magbot_rl.evaluation import main as evaluate
+    from magbot_rl.training import train
+
+    overrides = ["total_timesteps=128", "runners.num_env_runners=0",
+                 "algorithm.training.train_batch_size_per_learner=128", "algorithm.training.minibatch_size=64",
+                 "algorithm.training.num_epochs=1", "algorithm.model.fcnet_hiddens=[16]"]  # fmt: skip
+    run_dir, finished = train(load_config("movers_reach_ppo_rllib", overrides), tmp_path, progress_bar=False)
+    assert finished
+    report = tmp_path / "eval.json"
+    assert evaluate([str(run_dir), "--episodes", "1", "--json", str(report)]) == 0
+    metrics = json.loads(report.read_text())
+    assert metrics["agents"] == ["mover0", "mover1", "mover2"] and metrics["episodes"] == 1
