@@ -25,9 +25,9 @@
         <geom contype="0" conaffinity="0" mass="0" group="2"/>
       </default>
       <!-- contype 32 = legs (platform, links, bases); conaffinity: movers (2), gripper parts (4), pads (8), objects (16),
-           legs (32), not the tiles: a leg's lowest point stays at least 4 mm above its mover's bottom face, whatever
-           the pose, which stays 1 mm above the tiles (tests/test_physics_cost.py), so the broadphase and narrowphase
-           never test these pairs (issue 13). -->
+           legs (32), not the tiles: whatever the pose, a base box lies within its mover's footprint and 3 mm or more
+           above its bottom face, which flies 1 mm above the tiles, and links and platform are higher still (4.0 mm
+           least gap in tests/test_physics_cost.py), so the broadphase and narrowphase never test these pairs. -->
       <default class="leg">
         <geom contype="32" conaffinity="62"/>
         <default class="link">
