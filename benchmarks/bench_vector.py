@@ -4,7 +4,9 @@ SyncVectorEnv and AsyncVectorEnv, for N envs of one task.
 Every vectoriser steps the same seeded random actions (episode ends and autoresets included). The timings are
 interleaved: each repeat times every vectoriser in turn for ``--steps`` vector steps, so that all of them share the
 machine's load of the moment; the table gives the medians over the repeats and the ratios to Sync. A second table
-gives the native env's scaling with its physics threads at one N.
+gives the native env's scaling with its physics threads at one N; a last line the parts of one env's step (what
+runs in Python, one env after the other, and the physics, which runs in the pool), which bound the native env's
+speed-up on C cores to (python + physics) / max(python, (python + physics) / C).
 Run: ``python benchmarks/bench_vector.py [--task MagBot/Reach-v0] [--sizes 1 2 4 8 16] [--steps 50] [--repeats 3]``.
 """
 
@@ -54,6 +56,29 @@ def measure(task: str, makers: dict, steps: int, repeats: int) -> dict[str, floa
     return {label: statistics.median(values) for label, values in rates.items()}
 
 
+def step_parts(task: str, steps: int) -> dict[str, float]:
+    """Milliseconds per step of one env's parts, over ``steps`` seeded random steps (the first 20 not counted)."""
+    env = gym.make(task).unwrapped
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    parts = np.zeros(4)
+    for k in range(steps + 20):
+        t0 = time.perf_counter()
+        report = env._command(rng.uniform(-1, 1, env.action_space.shape))
+        t1 = time.perf_counter()
+        env.sim.begin_period()
+        t2 = time.perf_counter()
+        env.sim.run_period()
+        t3 = time.perf_counter()
+        _, _, terminated, truncated, _ = env._outcome(report, env.sim.finish_period())
+        t4 = time.perf_counter()
+        if k >= 20:
+            parts += np.diff([t0, t1, t2, t3, t4])
+        if terminated or truncated:
+            env.reset()
+    return dict(zip(("command", "plan", "physics", "outcome"), parts / steps * 1e3))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="MagBot/Reach-v0")
@@ -79,6 +104,14 @@ def main() -> None:
     print(f"\nnative env at N = {n} by physics threads (0: in the calling thread); env steps per second, ratio to sync")
     for label in makers:
         print(f"  {label:>5} {rate[label]:>8.0f} {rate[label] / rate['sync']:>6.2f}")
+    parts = step_parts(args.task, 20 * args.steps)
+    python_ms = parts["command"] + parts["plan"] + parts["outcome"]
+    bound = (python_ms + parts["physics"]) / max(python_ms, (python_ms + parts["physics"]) / cores)
+    print(
+        f"\none env's step, ms: action and command {parts['command']:.3f}, plan {parts['plan']:.3f}, physics "
+        f"{parts['physics']:.3f}, outcome {parts['outcome']:.3f}; Python {python_ms:.3f} "
+        f"({python_ms / (python_ms + parts['physics']):.0%}): the native env's bound on {cores} cores {bound:.2f}x"
+    )
 
 
 if __name__ == "__main__":
