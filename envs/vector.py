@@ -16,7 +16,7 @@ from __future__ import annotations
 import copy
 import os
 from collections.abc import Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 
 import gymnasium as gym
 import numpy as np
@@ -157,28 +157,27 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 reports[i] = env._command(actions[i])
                 env.sim.begin_period()
                 running[i] = self._run(env.sim)
-        except BaseException:
-            for future in running.values():
-                future.result()  # never leave a period running
-            raise
-        results: list[Step] = []
-        for i, env in enumerate(self.envs):
-            if resetting[i]:
-                observation, info = self._reset_env(i)
-                results.append((observation, 0.0, False, False, info))
-                continue
-            running[i].result()
-            observation, reward, terminated, truncated, info = env._outcome(reports[i], env.sim.finish_period())
-            self._elapsed[i] += 1
-            truncated = truncated or (self.max_episode_steps is not None and self._elapsed[i] >= self.max_episode_steps)
-            if (terminated or truncated) and self.autoreset_mode == AutoresetMode.SAME_STEP:
-                final = {"final_obs": observation, "final_info": info}
-                observation, info = self._reset_env(i)
-                info = {**final, **info}
-            else:
-                self._ended[i] = terminated or truncated
-            results.append((observation, reward, terminated, truncated, info))
-        return results
+            return [self._finish(i, reports.get(i), running.get(i)) for i in range(self.num_envs)]
+        finally:
+            wait(running.values())  # never leave a period running, whatever raised
+
+    def _finish(self, i: int, report, running: Future | None) -> Step:
+        """Env ``i``'s step once its period has run (``running`` None: it resets instead, NEXT_STEP)."""
+        env = self.envs[i]
+        if running is None:
+            observation, info = self._reset_env(i)
+            return observation, 0.0, False, False, info
+        running.result()
+        observation, reward, terminated, truncated, info = env._outcome(report, env.sim.finish_period())
+        self._elapsed[i] += 1
+        truncated = truncated or (self.max_episode_steps is not None and self._elapsed[i] >= self.max_episode_steps)
+        if (terminated or truncated) and self.autoreset_mode == AutoresetMode.SAME_STEP:
+            final = {"final_obs": observation, "final_info": info}
+            observation, info = self._reset_env(i)
+            info = {**final, **info}
+        else:
+            self._ended[i] = terminated or truncated
+        return observation, reward, terminated, truncated, info
 
     def _run(self, sim) -> Future:
         if self._pool is not None:
