@@ -205,8 +205,25 @@ def rllib_config_from_dict(data: dict, name: str | None = None) -> RLlibConfig:
     if not config.name or config.name in (".", "..") or any(char in config.name for char in "/\\\0"):
         raise ConfigError(f"config key 'name': {config.name!r} must be a folder name (it names runs/<name>/), no path")
     _check_model(config.algorithm.model)
-    _check_training(config.algorithm)
+    if _check_training(config.algorithm):
+        _check_with_rllib(config)
     return config
+
+
+def _check_with_rllib(config: RLlibConfig) -> None:
+    """RLlib's own consistency checks of the algorithm config (``minibatch_size`` above the train batch, ...)."""
+    import logging
+
+    rllib_logger = logging.getLogger("ray.rllib")
+    level = rllib_logger.level
+    rllib_logger.setLevel(logging.ERROR)  # RLlib warns that it runs on its new API stack, once per config
+    try:
+        algorithm_config(config).validate()
+    except (ValueError, TypeError) as error:
+        message = str(error).strip().splitlines()[0]
+        raise ConfigError(f"config key 'algorithm.training': RLlib refuses it: {message}") from None
+    finally:
+        rllib_logger.setLevel(level)
 
 
 def _check_model(model: dict) -> None:
@@ -240,7 +257,9 @@ def training_arguments(name: str) -> list[str] | None:
     return sorted(names)
 
 
-def _check_training(section: RLlibAlgorithmSection) -> None:
+def _check_training(section: RLlibAlgorithmSection) -> bool:
+    """Names of ``algorithm.training`` against RLlib's signatures, numbers against TRAINING_RULES; returns whether
+    RLlib is installed (without it, only the numbers are checked here, and RLlib checks the rest when training)."""
     allowed = training_arguments(section.name)
     for key, value in section.training.items():
         where = f"algorithm.training.{key}"
@@ -250,6 +269,7 @@ def _check_training(section: RLlibAlgorithmSection) -> None:
         if key in TRAINING_RULES:
             _check_type(where, value, (float, int))
             _check_rule(where, value, TRAINING_RULES[key])
+    return allowed is not None
 
 
 # ---------------------------------------------------------------------- RLlib objects

@@ -49,6 +49,10 @@ def test_rllib_training_keys_come_from_rllib():
                                           r"\[.*'lambda_', 'lr',"):  # fmt: skip
         load_config(ROOT / "configs/reach_ppo_rllib.yaml", ["algorithm.training.learning_rate=0.001"])
     assert load_config("reach_sac_rllib").algorithm.training["actor_lr"] == 0.0003
+    with pytest.raises(
+        ConfigError, match=r"'algorithm.training': RLlib refuses it: `minibatch_size` \(2048\) must be <="
+    ):
+        load_config(ROOT / "configs/reach_ppo_rllib.yaml", ["algorithm.training.minibatch_size=2048"])
 
 
 def test_module_state_reader_refuses_anything_but_arrays(tmp_path):
