@@ -12,6 +12,7 @@ An engine whose package is missing is skipped with a message (``pip install -e "
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import time
 import traceback
@@ -481,7 +482,10 @@ def main() -> None:
             continue
         for task_name in args.tasks:
             task = TASKS[task_name]
-            print(f"\n== {engine.name}, {task_name} scene")
+            spec = variant_spec(task, [])
+            model = spec.compile()
+            digest = hashlib.sha1(spec.to_xml().encode()).hexdigest()[:12]  # which version of the scene this was
+            print(f"\n== {engine.name}, {task_name} scene (MJCF sha1 {digest}: nq {model.nq}, ngeom {model.ngeom})")
             changes = report_engine(engine, task)
             if changes is None or args.no_trajectory:
                 continue
