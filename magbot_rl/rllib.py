@@ -1,11 +1,12 @@
-"""Ray RLlib as the training engine (``engine: rllib`` in a config): PPO and SAC on the MagBot Gymnasium envs, on
-one machine or a Ray cluster, with checkpoints in the suite's run folders and evaluation through ``eval.py``.
+"""Ray RLlib as the training engine (``engine: rllib`` in a config): PPO and SAC on the MagBot Gymnasium envs and
+PettingZoo envs (one module shared by the agents, through RLlib's ParallelPettingZooEnv), on one machine or a Ray
+cluster, with checkpoints in the suite's run folders and evaluation through ``eval.py``. See docs/rllib.md.
 
 RLlib's workers never import ``envs`` (where the Gymnasium ids are registered), so :func:`register_envs` gives Ray's
 registry a creator under each MagBot id (:func:`make_env`, which imports ``envs`` itself wherever it runs). Dict
 observations (PickPlace) are flattened by Gymnasium's ``FlattenObservation`` in that creator, and ``eval.py``
 flattens them the same way. Ray and RLlib are imported only where needed: without the ``rllib`` extra a config
-still validates (except the names of ``algorithm.training``, which need RLlib's signatures).
+still validates, except the names of ``algorithm.training`` and RLlib's own ``validate()``, which need RLlib.
 
 A run folder (see :mod:`magbot_rl.training`) holds ``config.yaml``, ``command.txt``, ``progress.csv`` (a line per
 training iteration) and ``checkpoints/<N>_steps/``: RLlib's own checkpoint in ``rllib/`` and a ``manifest.json``
@@ -18,6 +19,7 @@ resume only runs you made yourself.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import functools
@@ -210,20 +212,31 @@ def rllib_config_from_dict(data: dict, name: str | None = None) -> RLlibConfig:
     return config
 
 
-def _check_with_rllib(config: RLlibConfig) -> None:
-    """RLlib's own consistency checks of the algorithm config (``minibatch_size`` above the train batch, ...)."""
+@contextlib.contextmanager
+def _rllib_warnings_held():
+    """RLlib's warnings off: that it runs on its new API stack (once per config) and that its own RLModule
+    constructor is deprecated (on every module built from a spec), neither about the user's config."""
     import logging
 
-    rllib_logger = logging.getLogger("ray.rllib")
-    level = rllib_logger.level
-    rllib_logger.setLevel(logging.ERROR)  # RLlib warns that it runs on its new API stack, once per config
+    loggers = [logging.getLogger(name) for name in ("ray.rllib", "ray._common.deprecation")]
+    levels = [logger.level for logger in loggers]
+    for logger in loggers:
+        logger.setLevel(logging.ERROR)
     try:
-        algorithm_config(config).validate()
+        yield
+    finally:
+        for logger, level in zip(loggers, levels):
+            logger.setLevel(level)
+
+
+def _check_with_rllib(config: RLlibConfig) -> None:
+    """RLlib's own consistency checks of the algorithm config (``minibatch_size`` above the train batch, ...)."""
+    try:
+        with _rllib_warnings_held():
+            algorithm_config(config).validate()
     except (ValueError, TypeError) as error:
         message = str(error).strip().splitlines()[0]
         raise ConfigError(f"config key 'algorithm.training': RLlib refuses it: {message}") from None
-    finally:
-        rllib_logger.setLevel(level)
 
 
 def _check_model(model: dict) -> None:
@@ -603,11 +616,14 @@ def run_folder_of(path: Path) -> Path | None:
     """The RLlib run folder (``config.yaml`` with ``engine: rllib``) that ``path`` is or lies in, else None."""
     from magbot_rl.training import read_run_config
 
-    path = Path(path).resolve()
+    path = Path(os.path.abspath(path))  # not resolved: the run folder is named as the user reaches it
     for candidate in (path, *list(path.parents)[:4]):
         if (candidate / "config.yaml").is_file():
             try:
-                return candidate if read_run_config(candidate).get("engine") == ENGINE else None
+                if read_run_config(candidate).get("engine") != ENGINE:
+                    return None
+                relative = Path(os.path.relpath(candidate))
+                return relative if not relative.parts or relative.parts[0] != ".." else candidate
             except ConfigError:
                 return None
     return None
@@ -628,10 +644,11 @@ def load_policy(unit: Path, config: RLlibConfig, observation_space, action_space
     flat_space = gym.spaces.flatten_space(observation_space) if isinstance(observation_space, gym.spaces.Dict) else None
     state_file = unit / CHECKPOINT_DIR / "learner_group" / "learner" / "rl_module" / module_id / "module_state.pkl"
     state = read_module_state(state_file)
-    spec = algorithm_config(config, multi_agent=False).get_rl_module_spec(
-        spaces={POLICY: (flat_space or observation_space, action_space)}, inference_only=True
-    )
-    module = spec.build()
+    with _rllib_warnings_held():
+        spec = algorithm_config(config, multi_agent=False).get_rl_module_spec(
+            spaces={POLICY: (flat_space or observation_space, action_space)}, inference_only=True
+        )
+        module = spec.build()
     try:
         module.set_state(state)
     except (RuntimeError, KeyError) as error:

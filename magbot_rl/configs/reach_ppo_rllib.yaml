@@ -1,6 +1,9 @@
 # Reach with PPO on Ray RLlib (engine: rllib, magbot_rl/rllib.py): the same task and network as reach_ppo.yaml, with
 # two remote env runners of two envs each; on a Ray cluster, set ray.address (or RAY_ADDRESS) and raise
 # runners.num_env_runners. No observation normalisation (the SB3 config has it): RLlib's filter is not wired in.
+# Budget: 100,000 env steps, 230 s of training (436 steps/s) on the 2-core CPU machine; committed as
+# docs/results/reach_ppo_rllib (its newest checkpoint). Result: 95 % success in the training episodes from 79,000 steps
+# on; eval.py on the run: 84 % over 100 deterministic episodes (95 % CI 75.6 to 89.9 %), 99 % stochastic.
 # Needs the rllib extra: pip install -e ".[rllib]".
 engine: rllib
 env:

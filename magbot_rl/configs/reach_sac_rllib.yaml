@@ -1,6 +1,8 @@
 # Reach with SAC on Ray RLlib (engine: rllib, magbot_rl/rllib.py): the same task, budget and network as
 # reach_sac.yaml; the driver samples itself (runners.num_env_runners: 0) since SAC takes a gradient step per env
-# step. Needs the rllib extra: pip install -e ".[rllib]".
+# step. Not trained to the end here: RLlib's SAC made 8.7 steps/s once learning (a gradient step per env step) on the
+# 2-core CPU machine, so its 30,000 steps take about an hour (SB3's reach_sac: about 44 steps/s). Needs the rllib
+# extra: pip install -e ".[rllib]".
 engine: rllib
 env:
   id: MagBot/Reach-v0
