@@ -18,11 +18,19 @@ SKIP_REASON = 'the rllib extra is not installed (pip install -e ".[rllib]")'
 @pytest.fixture(scope="module")
 def ray_session():
     pytest.importorskip("ray.rllib", reason=SKIP_REASON)
+    import os
+
     import ray
 
+    before = os.environ.get("RAY_worker_niceness")
+    os.environ["RAY_worker_niceness"] = "0"  # as train.py's own local Ray: env runners that keep up on a busy machine
     ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING")
     yield
     ray.shutdown()
+    if before is None:
+        os.environ.pop("RAY_worker_niceness")
+    else:
+        os.environ["RAY_worker_niceness"] = before
 
 
 @pytest.mark.parametrize(
