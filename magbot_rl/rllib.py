@@ -652,8 +652,8 @@ def load_policy(unit: Path, config: RLlibConfig, observation_space, action_space
     try:
         module.set_state(state)
     except (RuntimeError, KeyError) as error:
-        raise ValueError(f"checkpoint {unit} does not fit the env's spaces (other env kwargs?): "
-                         f"{str(error).splitlines()[0][:300]}") from None  # fmt: skip
+        torch_says = " ".join(line.strip() for line in str(error).splitlines()[:2])[:400]
+        raise ValueError(f"checkpoint {unit} does not fit the env's spaces (other env kwargs?): {torch_says}") from None
     module.eval()
     dist_class = module.get_inference_action_dist_cls()
 
