@@ -217,7 +217,7 @@ class Engine:
     accepts: Callable[[mujoco.MjModel], None]
 
 
-def mjx_engine(impl: str) -> Engine | str:
+def mjx_engine(impl: str, float64: bool = True) -> Engine | str:
     try:
         import jax
         from mujoco import mjx
@@ -226,7 +226,7 @@ def mjx_engine(impl: str) -> Engine | str:
             import mujoco_warp  # noqa: F401  (MJX's warp implementation calls it)
     except ImportError as error:
         return f"skipped: {error} (pip install -e '.[mjx]')"
-    jax.config.update("jax_enable_x64", True)  # compared with mj_step in float64
+    jax.config.update("jax_enable_x64", float64)  # float64 as mj_step; JAX's default is float32
 
     def accepts(model: mujoco.MjModel) -> None:
         model_x = mjx.put_model(model, impl=impl)
@@ -234,7 +234,8 @@ def mjx_engine(impl: str) -> Engine | str:
         if impl == "jax":  # traces the whole step (no compilation): catches what only the step rejects
             jax.eval_shape(mjx.step, model_x, data_x)
 
-    return Engine(f"MJX impl={impl!r} (jax {jax.__version__}, devices {jax.devices()})", accepts)
+    precision = "float64" if float64 else "float32"
+    return Engine(f"MJX impl={impl!r} (jax {jax.__version__}, {precision}, devices {jax.devices()})", accepts)
 
 
 def warp_engine() -> Engine | str:
@@ -470,9 +471,14 @@ def main() -> None:
     )
     parser.add_argument("--steps", type=int, default=200, help="physics steps of 1 ms in the trajectory check")
     parser.add_argument("--no-trajectory", action="store_true", help="only the compile checks")
+    parser.add_argument("--float32", action="store_true", help="MJX in float32, JAX's default (and a GPU's)")
     args = parser.parse_args()
     print(f"mujoco {mujoco.__version__}, numpy {np.__version__}, {os.cpu_count()} CPUs")
-    factories = {"mjx": lambda: mjx_engine("jax"), "mjx-warp": lambda: mjx_engine("warp"), "warp": warp_engine}
+    factories = {
+        "mjx": lambda: mjx_engine("jax", not args.float32),
+        "mjx-warp": lambda: mjx_engine("warp", not args.float32),
+        "warp": warp_engine,
+    }
     runners = {"mjx": mjx_run, "mjx-warp": lambda model, run: mjx_run(model, run, "warp"), "warp": warp_run}
     results = []
     for key in args.engines:
