@@ -31,15 +31,18 @@ Step = tuple  # (observation, reward, terminated, truncated, info) of one env
 
 
 def default_threads(num_envs: int) -> int:
-    """Physics threads by default: one per core the process may use, at most one per env."""
-    return max(1, min(num_envs, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()))
+    """Physics threads by default: one per core the process may use but one (the calling thread runs physics
+    too), at most one per env but one."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(0, min(num_envs - 1, cores - 1))
 
 
 class MagBotVectorEnv(gym.vector.VectorEnv):
     """``num_envs`` copies of ``MagBotEnv(task, **env_kwargs)`` stepped together (see the module docstring).
 
     ``max_episode_steps``: the time limit (``gymnasium.make_vec`` passes the id's); ``num_threads``: physics
-    threads (default :func:`default_threads`; 0 runs every env's physics in the calling thread);
+    threads beside the calling thread, which runs physics too (default :func:`default_threads`; 0: the calling
+    thread alone);
     ``autoreset_mode`` and ``copy`` as :class:`~gymnasium.vector.SyncVectorEnv`'s.
     """
 
@@ -151,13 +154,22 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 "(reset(options={'reset_mask': ...})) before the next step"
             )
         reports, running = {}, {}
+        stepping = np.flatnonzero(~resetting)
         try:
-            for i in np.flatnonzero(~resetting):  # each env's commands, then its physics in the pool while the next
-                env = self.envs[i]  # one plans
+            for i in stepping:  # each env's commands, then its physics in the pool while the next one plans
+                env = self.envs[i]
                 reports[i] = env._command(actions[i])
                 env.sim.begin_period()
-                running[i] = self._run(env.sim)
-            return [self._finish(i, reports.get(i), running.get(i)) for i in range(self.num_envs)]
+                running[i] = self._run(env.sim, inline=i == stepping[-1])
+            unstarted = list(stepping[:-1])  # the calling thread runs those from the end rather than wait idle
+            results = []
+            for i in range(self.num_envs):
+                while i in running and not running[i].done() and unstarted:
+                    j = unstarted.pop()
+                    if running[j].cancel():  # no worker has taken it yet
+                        running[j] = self._run(self.envs[j].sim, inline=True)
+                results.append(self._finish(i, reports.get(i), running.get(i)))
+            return results
         finally:
             wait(running.values())  # never leave a period running, whatever raised
 
@@ -179,8 +191,9 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
             self._ended[i] = terminated or truncated
         return observation, reward, terminated, truncated, info
 
-    def _run(self, sim) -> Future:
-        if self._pool is not None:
+    def _run(self, sim, inline: bool) -> Future:
+        """``sim``'s period, in the pool or (``inline``, or without a pool) here and now."""
+        if self._pool is not None and not inline:
             return self._pool.submit(sim.run_period)
         done: Future = Future()
         sim.run_period()
