@@ -5,7 +5,8 @@ Python of the others.
 default for these ids). One step: every env's action is checked first (one ``ValueError`` names the env and
 changes nothing), then each env in turn plans its period in Python and hands its physics (``mujoco.rollout``, which
 releases the GIL) to a thread pool, so that the 40 physics steps of the first envs run while the later ones plan;
-then each env's outcome is read in order. Each env keeps its own ``MjData``, so the results are bit-identical to
+the calling thread runs the last env's period itself and, while it waits, those no worker has started; then each
+env's outcome is read in order. Each env keeps its own ``MjData``, so the results are bit-identical to
 :class:`gymnasium.vector.SyncVectorEnv` over ``gymnasium.make`` of the same id on the same seeds: autoreset
 (all three :class:`~gymnasium.vector.AutoresetMode`), the time limit, ``final_obs`` / ``final_info`` and the
 batched infos included (tests/test_vector.py checks this step by step).
