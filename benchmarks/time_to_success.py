@@ -34,7 +34,7 @@ def first_success(run_dir: Path, target: float) -> tuple[int | None, float | Non
     start = min(json.loads(m.open().readline()[1:])["t_start"] for m in monitors)  # header: #{"t_start": ...}
     end = events[-1][0]
     for wall, step, tag, value in events:
-        if tag == "eval/success_rate" and value >= target:
+        if tag == "eval/success_rate" and value >= target - 1e-6:  # logged as float32: 0.95 reads 0.9499999
             return step, wall - start, end - start
     return None, None, end - start
 
