@@ -29,7 +29,6 @@ import io
 import json
 import os
 import pickle
-import shlex
 import shutil
 import sys
 import time
@@ -483,7 +482,7 @@ def train(config: RLlibConfig, root: str | Path = "runs", resume: str | Path | N
 
 
 def _train_locked(config: RLlibConfig, run_dir: Path, resuming: bool, named: Path | None, command: str | None):
-    from magbot_rl.training import RunError, StopRequest
+    from magbot_rl.training import RunError, StopRequest, record_run
 
     print(f"run folder: {run_dir} (RLlib {config.algorithm.name})", flush=True)
     unit, steps, iteration = None, 0, 0
@@ -497,12 +496,7 @@ def _train_locked(config: RLlibConfig, run_dir: Path, resuming: bool, named: Pat
             if named is not None:
                 raise RunError(str(error)) from None
             print("resuming from step 0: the run has no checkpoint yet, so it trains again from the start")
-    try:
-        persistence.write_atomic(run_dir / "config.yaml", yaml.safe_dump(config.to_dict(), sort_keys=False).encode())
-        with open(run_dir / "command.txt", "a") as log:
-            log.write((command or " ".join(shlex.quote(a) for a in sys.argv)) + "\n")
-    except OSError as error:
-        raise RunError(f"cannot write in the run folder {str(run_dir)!r}: {error.strerror or error}") from None
+    record_run(run_dir, config, command)
     import torch
 
     torch.set_num_threads(config.torch_threads)

@@ -183,6 +183,17 @@ class RunError(RuntimeError):
     """A run folder that cannot be created, locked, written or resumed; the message says what to do."""
 
 
+def record_run(run_dir: Path, config, command: str | None) -> None:
+    """Write the run's ``config.yaml`` (atomically) and add its command line to ``command.txt``; RunError where
+    the folder cannot be written. Both engines' runs start so."""
+    try:
+        persistence.write_atomic(run_dir / "config.yaml", yaml.safe_dump(config.to_dict(), sort_keys=False).encode())
+        with open(run_dir / "command.txt", "a") as log:
+            log.write((command or " ".join(shlex.quote(a) for a in sys.argv)) + "\n")
+    except OSError as error:
+        raise RunError(f"cannot write in the run folder {str(run_dir)!r}: {error.strerror or error}") from None
+
+
 class TrainingInterrupted(Exception):  # noqa: N818  (a stop asked for, not an error)
     """Raised by :class:`CheckpointEveryCallback` at the first consistent point after a Ctrl-C."""
 
@@ -611,12 +622,7 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
             positions = unit / persistence.POSITIONS_FILE
             _rewind_monitors(run_dir, json.loads(positions.read_text()) if positions.is_file() else {})
             _set_aside_newer(run_dir, steps)
-    try:
-        persistence.write_atomic(run_dir / "config.yaml", yaml.safe_dump(config.to_dict(), sort_keys=False).encode())
-        with open(run_dir / "command.txt", "a") as log:
-            log.write((command or " ".join(shlex.quote(a) for a in sys.argv)) + "\n")
-    except OSError as error:
-        raise RunError(f"cannot write in the run folder {str(run_dir)!r}: {error.strerror or error}") from None
+    record_run(run_dir, config, command)
     seed = (config.seed + steps) % 2**32  # a resumed run draws new episodes, reproducibly
     venv = build_vec_env(config, seed, run_dir / "monitor", append=resuming)
     eval_env = (
