@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import copy
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor, wait
 
 import gymnasium as gym
@@ -130,19 +130,23 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
     def step(self, actions):
         """One control period of every env; autoreset as ``autoreset_mode`` says. Returns batched
         ``observations, rewards (N,) float64, terminations (N,), truncations (N,), infos``."""
-        steps = self.step_each(actions)
         infos: dict = {}
-        for i, (*_, info) in enumerate(steps):
-            infos = self._add_info(infos, info, i)
+
+        def batch_info(i: int, step: Step) -> None:  # while later envs' physics still runs
+            nonlocal infos
+            infos = self._add_info(infos, step[4], i)
+
+        steps = self.step_each(actions, batch_info)
         observations = self._batch([s[0] for s in steps])
         rewards = np.array([s[1] for s in steps], dtype=np.float64)
         terminations = np.array([s[2] for s in steps], dtype=np.bool_)
         truncations = np.array([s[3] for s in steps], dtype=np.bool_)
         return observations, rewards, terminations, truncations, infos
 
-    def step_each(self, actions) -> list[Step]:
+    def step_each(self, actions, each: Callable[[int, Step], None] | None = None) -> list[Step]:
         """What :meth:`step` returns, per env: ``(observation, reward, terminated, truncated, info)``. Where an
-        env ends, SAME_STEP mode resets it and puts ``final_obs`` and ``final_info`` in its info."""
+        env ends, SAME_STEP mode resets it and puts ``final_obs`` and ``final_info`` in its info. ``each(i,
+        step)`` is called on each env's step as soon as it is there, in the order of the envs."""
         if not self._started.all():
             raise RuntimeError(
                 f"reset() the vector env before step(): envs {np.flatnonzero(~self._started)} never were"
@@ -170,6 +174,8 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                     if running[j].cancel():  # no worker has taken it yet
                         running[j] = self._run(self.envs[j].sim, inline=True)
                 results.append(self._finish(i, reports.get(i), running.get(i)))
+                if each is not None:
+                    each(i, results[-1])
             return results
         finally:
             wait(running.values())  # never leave a period running, whatever raised
