@@ -115,8 +115,9 @@ class MagBotEnv(gym.Env):
             # Python's own phrase first: wrappers probe it to drop a keyword they tried (TorchRL's frameskip).
             fields = {f.name for f in dataclasses.fields(tasks[task].config_type)}
             unknown = sorted(set(task_options) - fields)
-            standard = f"{type(self).__name__}.__init__() got an unexpected keyword argument {unknown[0]!r}; "
-            raise TypeError(f"{standard if unknown else ''}{error}; environment options: {list(ENV_OPTIONS)}") from None
+            name = type(self).__name__
+            standard = f"{name}.__init__() got an unexpected keyword argument {unknown[0]!r}; " if unknown else ""
+            raise TypeError(f"{standard}{error}; environment options: {list(ENV_OPTIONS)}") from None
         self.action_mode = action_mode
         self.axes = tuple(axes) if axes is not None else self.task.default_axes
         self.action_map = make_action_map(action_mode, self.axes, self.task.needs_mode_switch)

@@ -99,8 +99,10 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         mask = np.ones(self.num_envs, dtype=bool)
         if options is not None and "reset_mask" in options:
             mask = options.pop("reset_mask")
-            if not (isinstance(mask, np.ndarray) and mask.shape == (self.num_envs,) and mask.dtype == np.bool_):
-                raise ValueError(f"options['reset_mask'] must be a bool numpy array of shape ({self.num_envs},)")
+            if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_):
+                raise TypeError(f"options['reset_mask'] must be a numpy array of dtype bool, got {mask!r}")
+            if mask.shape != (self.num_envs,):
+                raise ValueError(f"options['reset_mask'] must have shape ({self.num_envs},), got {mask.shape}")
             if not mask.any():
                 raise ValueError("options['reset_mask'] must be True for at least one env")
         infos: dict = {}
@@ -147,9 +149,12 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         """What :meth:`step` returns, per env: ``(observation, reward, terminated, truncated, info)``. Where an
         env ends, SAME_STEP mode resets it and puts ``final_obs`` and ``final_info`` in its info. ``each(i,
         step)`` is called on each env's step as soon as it is there, in the order of the envs."""
+        if self.closed:
+            raise RuntimeError("the vector env is closed")
         if not self._started.all():
             raise RuntimeError(
-                f"reset() the vector env before step(): envs {np.flatnonzero(~self._started)} never were"
+                f"reset() the vector env before step(): envs {np.flatnonzero(~self._started).tolist()} have not been "
+                "reset since it was made, or since a step raised while they were in it"
             )
         actions = self._checked_actions(actions)
         resetting = self._ended.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros_like(self._ended)
@@ -158,7 +163,7 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 f"envs {np.flatnonzero(self._ended).tolist()} have ended: with autoreset_mode DISABLED, reset them "
                 "(reset(options={'reset_mask': ...})) before the next step"
             )
-        reports, running = {}, {}
+        reports, running, results = {}, {}, []
         stepping = np.flatnonzero(~resetting)
         try:
             for i in stepping:  # each env's commands, then its physics in the pool while the next one plans
@@ -167,7 +172,6 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 env.sim.begin_period()
                 running[i] = self._run(env.sim, inline=i == stepping[-1])
             unstarted = list(stepping[:-1])  # the calling thread runs those from the end rather than wait idle
-            results = []
             for i in range(self.num_envs):
                 while i in running and not running[i].done() and unstarted:
                     j = unstarted.pop()
@@ -177,8 +181,11 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 if each is not None:
                     each(i, results[-1])
             return results
-        finally:
-            wait(running.values())  # never leave a period running, whatever raised
+        except BaseException:
+            wait(running.values())  # never leave a period running
+            for i in running:  # envs whose period ran but was not read: only a reset makes them whole again
+                self._started[i] = self._started[i] and i < len(results)
+            raise
 
     def _finish(self, i: int, report, running: Future | None) -> Step:
         """Env ``i``'s step once its period has run (``running`` None: it resets instead, NEXT_STEP)."""
@@ -233,13 +240,22 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         return tuple(env.render() for env in self.envs)
 
     def get_attr(self, name: str) -> tuple:
-        """An attribute of every env."""
-        return tuple(getattr(env, name) for env in self.envs)
+        """An attribute of every env (called where it is a method, as SyncVectorEnv's)."""
+        return self.call(name)
 
     def call(self, name: str, *args, **kwargs) -> tuple:
         """Call a method of every env (or read an attribute that is not callable)."""
         values = (getattr(env, name) for env in self.envs)
         return tuple(v(*args, **kwargs) if callable(v) else v for v in values)
+
+    def set_attr(self, name: str, values) -> None:
+        """Set an attribute of every env: one value for all, or a list or tuple of one per env."""
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"set_attr needs one value or {self.num_envs} (one per env), got {len(values)}")
+        for env, value in zip(self.envs, values):
+            setattr(env, name, value)
 
     @property
     def np_random(self) -> tuple[np.random.Generator, ...]:
@@ -253,6 +269,7 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
     def close_extras(self, **kwargs) -> None:
         if self._pool is not None:
             self._pool.shutdown(wait=True)
+            self._pool = None
         for env in self.envs:
             env.close()
 

@@ -17,7 +17,9 @@ from stable_baselines3.common.vec_env.util import obs_space_info
 
 class NativeVecEnv(VecEnv):
     """``num_envs`` envs of ``env_id`` (``"MagBot/<Task>-v0"``) with ``env_kwargs``, stepped by the native vector env
-    with ``num_threads`` physics threads (None: one per core)."""
+    with ``num_threads`` physics threads beside the calling thread (None: :func:`envs.vector.default_threads`).
+    ``get_attr``, ``env_method`` and ``env_is_wrapped`` see the unwrapped MagBot envs (no Monitor or TimeLimit:
+    the time limit is the vector env's, the monitor a VecMonitor over this)."""
 
     def __init__(self, env_id: str, num_envs: int, env_kwargs: dict | None = None, num_threads: int | None = None):
         import gymnasium as gym
@@ -31,6 +33,7 @@ class NativeVecEnv(VecEnv):
         self.envs = self.vector.envs  # the unwrapped MagBot envs
         self.render_mode = self.vector.render_mode
         super().__init__(num_envs, self.vector.single_observation_space, self.vector.single_action_space)
+        self.metadata = self.vector.metadata  # render_fps for SB3's VecVideoRecorder
         self._keys, _, _ = obs_space_info(self.observation_space)
         self._actions: np.ndarray | None = None
 
@@ -73,6 +76,8 @@ class NativeVecEnv(VecEnv):
         self.vector.close()
 
     def get_images(self):
+        if self.render_mode != "rgb_array":
+            raise ValueError(f"get_images needs render_mode='rgb_array' in the env kwargs, got {self.render_mode!r}")
         return list(self.vector.render())
 
     def _targets(self, indices) -> list:

@@ -34,7 +34,9 @@ def assert_same(a, b, path="") -> None:
         for x, y in zip(a, b):
             assert_same(x, y, path)
     else:
-        assert np.array_equal(np.asarray(a), np.asarray(b)), f"{path}: {a!r} != {b!r}"
+        assert type(a) is type(b), f"{path}: {type(a)} != {type(b)}"
+        x, y = np.asarray(a), np.asarray(b)
+        assert x.dtype == y.dtype and np.array_equal(x, y), f"{path}: {a!r} != {b!r}"
 
 
 def actions(space: gym.Space, steps: int, seed: int = 0) -> np.ndarray:
@@ -83,8 +85,49 @@ def test_reset_mask_and_disabled_autoreset():
     assert_same(sync.reset(options={"reset_mask": mask.copy()}), native.reset(options={"reset_mask": mask.copy()}))
     with pytest.raises(RuntimeError, match=r"envs \[1\] have ended"):
         native.step(actions(native.action_space, 1)[0])
+    mask = np.array([False, True, False])
+    assert_same(sync.reset(options={"reset_mask": mask.copy()}), native.reset(options={"reset_mask": mask.copy()}))
+    for action in actions(sync.action_space, 3, seed=2):  # on from the masked resets, as Sync goes on
+        assert_same(sync.step(action), native.step(action))
     with pytest.raises(ValueError, match="reset_mask"):
         native.reset(options={"reset_mask": np.zeros(3, dtype=bool)})
+    with pytest.raises(TypeError, match="reset_mask"):
+        native.reset(options={"reset_mask": [True, True, True]})
+
+
+def test_a_step_that_raises_leaves_no_half_stepped_env(monkeypatch):
+    native = gym.make_vec("MagBot/Reach-v0", 3)
+    native.reset(seed=0)
+    outcome = native.envs[1]._outcome
+
+    def broken(*args):
+        raise KeyError("a bug in a task")
+
+    monkeypatch.setattr(native.envs[1], "_outcome", broken)
+    with pytest.raises(KeyError, match="a bug in a task"):
+        native.step(np.zeros(native.action_space.shape, np.float32))
+    monkeypatch.setattr(native.envs[1], "_outcome", outcome)
+    with pytest.raises(RuntimeError, match=r"envs \[1, 2\] have not been reset since .* a step raised"):
+        native.step(np.zeros(native.action_space.shape, np.float32))  # env 1's period ran but was never read
+    native.reset(seed=0)
+    native.step(np.zeros(native.action_space.shape, np.float32))
+    native.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        native.step(np.zeros(native.action_space.shape, np.float32))
+
+
+def test_attributes_of_the_envs_as_sync_gives_them():
+    sync = gym.make_vec("MagBot/Reach-v0", 2, vectorization_mode="sync")
+    native = gym.make_vec("MagBot/Reach-v0", 2)
+    for vector in (sync, native):
+        vector.reset(seed=0)
+        vector.set_attr("probe", [1, 2])
+    assert native.get_attr("probe") == sync.get_attr("probe") == (1, 2)
+    assert native.get_attr("control_period_s") == sync.get_attr("control_period_s")
+    assert native.call("control_period_s") == (0.04, 0.04)
+    frames = gym.make_vec("MagBot/Reach-v0", 2, render_mode="rgb_array", width=64, height=48)
+    frames.reset(seed=0)
+    assert [f.shape for f in frames.render()] == [(48, 64, 3)] * 2
 
 
 def test_a_bad_action_is_refused_before_any_env_moves():
