@@ -6,7 +6,8 @@ interleaved: each repeat times every vectoriser in turn for ``--steps`` vector s
 machine's load of the moment; the table gives the medians over the repeats and the ratios to Sync. A second table
 gives the native env's scaling with its physics threads at one N; a last line the parts of one env's step (what
 runs in Python, one env after the other, and the physics, which runs in the pool), which bound the native env's
-speed-up on C cores to (python + physics) / max(python, (python + physics) / C).
+speed-up on C cores to (python + physics) / max(python, (python + physics) / C); and the physics alone of N envs
+run side by side in C threads against one after the other, the machine's own ceiling for any threaded vector env.
 Run: ``python benchmarks/bench_vector.py [--task MagBot/Reach-v0] [--sizes 1 2 4 8 16] [--steps 50] [--repeats 3]``.
 """
 
@@ -79,6 +80,32 @@ def step_parts(task: str, steps: int) -> dict[str, float]:
     return dict(zip(("command", "plan", "physics", "outcome"), parts / steps * 1e3))
 
 
+def physics_ceiling(task: str, n: int, threads: int, repeats: int) -> float:
+    """Speed-up of running ``n`` envs' periods (the C physics alone, nothing in Python between them) in ``threads``
+    threads over running them one after the other; median over ``repeats`` rounds of 10 periods each."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    vector = make(task, "native", n, 0)
+    vector.reset(seed=0)
+    sims = [env.sim for env in vector.envs]
+    for sim in sims:
+        sim.begin_period()  # each then reruns this one period from its start state
+    ratios = []
+    with ThreadPoolExecutor(threads) as pool:
+        for _ in range(repeats):
+            begin = time.perf_counter()
+            for _ in range(10):
+                for sim in sims:
+                    sim.run_period()
+            serial = time.perf_counter() - begin
+            begin = time.perf_counter()
+            for _ in range(10):
+                list(pool.map(lambda sim: sim.run_period(), sims))
+            ratios.append(serial / (time.perf_counter() - begin))
+    vector.close()
+    return statistics.median(ratios)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="MagBot/Reach-v0")
@@ -107,8 +134,10 @@ def main() -> None:
     parts = step_parts(args.task, 20 * args.steps)
     python_ms = parts["command"] + parts["plan"] + parts["outcome"]
     bound = (python_ms + parts["physics"]) / max(python_ms, (python_ms + parts["physics"]) / cores)
+    ceiling = physics_ceiling(args.task, n, cores, args.repeats)
+    print(f"\nthe physics alone of {n} envs in {cores} threads: {ceiling:.2f}x one after the other")
     print(
-        f"\none env's step, ms: action and command {parts['command']:.3f}, plan {parts['plan']:.3f}, physics "
+        f"one env's step, ms: action and command {parts['command']:.3f}, plan {parts['plan']:.3f}, physics "
         f"{parts['physics']:.3f}, outcome {parts['outcome']:.3f}; Python {python_ms:.3f} "
         f"({python_ms / (python_ms + parts['physics']):.0%}): the native env's bound on {cores} cores {bound:.2f}x"
     )
