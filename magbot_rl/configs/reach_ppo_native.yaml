@@ -1,9 +1,8 @@
 # Reach with PPO (on-policy) as configs/reach_ppo.yaml, its 4 environments stepped by the native vector env
 # (envs/vector.py: each env's physics in a thread pool while the next plans; vec_env: native).
-# Budget: 100,000 env steps, 291 s on the 2-core CPU machine (with other jobs running beside it); committed as
-# docs/results/reach_ppo.
-# Result: 95 % success in evaluation from 40,000 steps on, 100 % from 50,000; eval.py on the run (its best model):
-# 100 % over 100 deterministic episodes (95 % CI 96.3 to 100 %).
+# Measured (README, "Scaling out"): with --set total_timesteps=60000, the same evaluation curve as reach_ppo
+# (95 % from 40,000 steps, 100 % from 50,000), 95 % after 135 s of wall time where reach_ppo took 162 s, one after
+# the other on the idle 2-core machine. Not committed in docs/results (it would be reach_ppo's policy again).
 env:
   id: MagBot/Reach-v0
   kwargs: {action_mode: gripper}
