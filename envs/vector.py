@@ -156,8 +156,8 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 f"reset() the vector env before step(): envs {np.flatnonzero(~self._started).tolist()} have not been "
                 "reset since it was made, or since a step raised while they were in it"
             )
-        actions = self._checked_actions(actions)
         resetting = self._ended.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.zeros_like(self._ended)
+        actions = self._checked_actions(actions, ~resetting)
         if self.autoreset_mode == AutoresetMode.DISABLED and self._ended.any():
             raise RuntimeError(
                 f"envs {np.flatnonzero(self._ended).tolist()} have ended: with autoreset_mode DISABLED, reset them "
@@ -214,14 +214,15 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         done.set_result(None)
         return done
 
-    def _checked_actions(self, actions) -> list[np.ndarray]:
-        """One action per env, each checked as the env checks it, before any env moves."""
+    def _checked_actions(self, actions, acting: np.ndarray) -> list[np.ndarray]:
+        """One action per env, those of the ``acting`` envs (the others reset and ignore theirs, as in
+        SyncVectorEnv) each checked as the env checks it, before any env moves."""
         actions = list(gym.vector.utils.iterate(self.action_space, actions))
         if len(actions) != self.num_envs:
             raise ValueError(f"actions must hold one action per env ({self.num_envs}), got {len(actions)}")
-        for i, action in enumerate(actions):
+        for i in np.flatnonzero(acting):
             try:
-                validated_action(action, self.single_action_space)
+                validated_action(actions[i], self.single_action_space)
             except ValueError as error:
                 raise ValueError(f"env {i}: {error}") from None
         return actions

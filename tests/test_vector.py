@@ -95,6 +95,18 @@ def test_reset_mask_and_disabled_autoreset():
         native.reset(options={"reset_mask": [True, True, True]})
 
 
+def test_the_action_of_an_env_that_resets_is_ignored_as_sync_ignores_it():
+    sync = gym.make_vec("MagBot/Reach-v0", 2, vectorization_mode="sync", max_episode_steps=2)
+    native = gym.make_vec("MagBot/Reach-v0", 2, max_episode_steps=2)
+    assert_same(sync.reset(seed=0), native.reset(seed=0))
+    for action in actions(sync.action_space, 2):
+        assert_same(sync.step(action), native.step(action))
+    ignored = np.full(native.action_space.shape, np.nan, np.float32)  # both envs reset in this step (NextStep)
+    assert_same(sync.step(ignored), native.step(ignored))
+    with pytest.raises(ValueError, match="env 0: action contains NaN"):
+        native.step(ignored)  # now they act again
+
+
 def test_a_step_that_raises_leaves_no_half_stepped_env(monkeypatch):
     native = gym.make_vec("MagBot/Reach-v0", 3)
     native.reset(seed=0)
