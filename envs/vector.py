@@ -38,6 +38,16 @@ def default_threads(num_envs: int) -> int:
     return max(0, min(num_envs - 1, cores - 1))
 
 
+def _count(name: str, value, low: int, none_allowed: bool = False) -> int | None:
+    """``value`` as an int of at least ``low`` (or None where allowed); ValueError naming ``name`` otherwise."""
+    if value is None and none_allowed:
+        return None
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer) or value < low:
+        allowed = f"{'None or ' if none_allowed else ''}an integer >= {low}"
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    return int(value)
+
+
 class MagBotVectorEnv(gym.vector.VectorEnv):
     """``num_envs`` copies of ``MagBotEnv(task, **env_kwargs)`` stepped together (see the module docstring).
 
@@ -57,26 +67,19 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         copy: bool = True,
         **env_kwargs,
     ) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-        if max_episode_steps is not None and (
-            isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer))
-            or max_episode_steps < 1
-        ):  # fmt: skip
-            raise ValueError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
-        threads = default_threads(int(num_envs)) if num_threads is None else num_threads
-        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 0:
-            raise ValueError(f"num_threads must be None or an integer >= 0, got {num_threads!r}")
+        num_envs = _count("num_envs", num_envs, 1)
+        max_episode_steps = _count("max_episode_steps", max_episode_steps, 1, none_allowed=True)
+        threads = _count("num_threads", num_threads, 0, none_allowed=True)
         modes = [m.value for m in AutoresetMode]
         if str(getattr(autoreset_mode, "value", autoreset_mode)) not in modes:
             raise ValueError(f"autoreset_mode must be one of {modes}, got {autoreset_mode!r}")
         goal = {t.name: t.goal_conditioned for t in TASKS}.get(task, False)
         env_class = MagBotGoalEnv if goal else MagBotEnv
-        self.envs: list[MagBotEnv] = [env_class(task, **env_kwargs) for _ in range(int(num_envs))]
-        self.num_envs = int(num_envs)
-        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        self.envs: list[MagBotEnv] = [env_class(task, **env_kwargs) for _ in range(num_envs)]
+        self.num_envs = num_envs
+        self.max_episode_steps = max_episode_steps
         self.autoreset_mode = AutoresetMode(getattr(autoreset_mode, "value", autoreset_mode))
-        self.num_threads = int(threads)
+        self.num_threads = default_threads(num_envs) if threads is None else threads
         self.copy = bool(copy)
         first = self.envs[0]
         self.metadata = {**first.metadata, "autoreset_mode": self.autoreset_mode}
@@ -84,7 +87,7 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         self.single_observation_space, self.single_action_space = first.observation_space, first.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._pool = ThreadPoolExecutor(self.num_threads, "magbot-physics") if self.num_threads else None
+        self._pool = self._new_pool()
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)  # steps since each env's reset (the time limit)
         self._ended = np.zeros(self.num_envs, dtype=bool)  # ended in the last step and not reset since
         self._started = np.zeros(self.num_envs, dtype=bool)  # reset at least once
@@ -184,7 +187,8 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         except BaseException:
             wait(running.values())  # never leave a period running
             for i in running:  # envs whose period ran but was not read: only a reset makes them whole again
-                self._started[i] = self._started[i] and i < len(results)
+                if i >= len(results):
+                    self._started[i] = False
             raise
 
     def _finish(self, i: int, report, running: Future | None) -> Step:
@@ -280,4 +284,7 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._pool = ThreadPoolExecutor(self.num_threads, "magbot-physics") if self.num_threads else None
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> ThreadPoolExecutor | None:
+        return ThreadPoolExecutor(self.num_threads, "magbot-physics") if self.num_threads else None

@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
-from stable_baselines3.common.vec_env.util import obs_space_info
 
 
 class NativeVecEnv(VecEnv):
@@ -34,13 +33,7 @@ class NativeVecEnv(VecEnv):
         self.render_mode = self.vector.render_mode
         super().__init__(num_envs, self.vector.single_observation_space, self.vector.single_action_space)
         self.metadata = self.vector.metadata  # render_fps for SB3's VecVideoRecorder
-        self._keys, _, _ = obs_space_info(self.observation_space)
         self._actions: np.ndarray | None = None
-
-    def _stack(self, observations: list) -> np.ndarray | dict:
-        if isinstance(observations[0], dict):
-            return {k: np.stack([o[k] for o in observations]) for k in self._keys}
-        return np.stack(observations)
 
     def reset(self):
         observations = []
@@ -50,7 +43,7 @@ class NativeVecEnv(VecEnv):
             observations.append(observation)
         self._reset_seeds()
         self._reset_options()
-        return self._stack(observations)
+        return self.vector._batch(observations)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
@@ -70,7 +63,7 @@ class NativeVecEnv(VecEnv):
                 info = {**info, "TimeLimit.truncated": False}
             observations.append(observation)
             infos.append(info)
-        return self._stack(observations), rewards, dones, infos
+        return self.vector._batch(observations), rewards, dones, infos
 
     def close(self) -> None:
         self.vector.close()
