@@ -135,6 +135,13 @@ VALUE_RULES: dict[str, Rule] = {
     "seed": Rule(low=0, high=2**32 - 1),  # what NumPy's and torch's seeding take
     "torch_threads": AT_LEAST_ONE,
     "algorithm.action_noise_std": NON_NEGATIVE,
+    "demos.episodes": AT_LEAST_ONE,
+    "demos.bc_epochs": Rule(low=0),
+    "demos.bc_batch_size": AT_LEAST_ONE,
+    "demos.bc_learning_rate": POSITIVE,
+    "demos.dagger_rounds": Rule(low=0),
+    "demos.dagger_episodes": AT_LEAST_ONE,
+    "demos.dagger_epochs": AT_LEAST_ONE,
 }
 DEVICES = ("cpu", "cuda", "cuda:N", "mps", "auto")
 DEVICE_PATTERN = re.compile(r"cpu|cuda(:\d+)?|mps|auto")
@@ -172,6 +179,19 @@ class EvalSection:
 
 
 @dataclass(frozen=True)
+class DemosSection:
+    path: str  # a dataset written by python -m magbot_rl.demos record, on the run's env id and options
+    episodes: int | None = None  # use its first this many episodes (null: all)
+    prefill: bool = True  # put its transitions into the replay buffer first (off-policy algorithms)
+    bc_epochs: int = 0  # behaviour-cloning passes over it before the RL starts (0: none)
+    bc_batch_size: int = 256
+    bc_learning_rate: float = 0.001
+    dagger_rounds: int = 0  # after cloning: rounds of DAgger (the policy acts, the expert labels, clone again)
+    dagger_episodes: int = 20  # the policy's episodes per DAgger round
+    dagger_epochs: int = 20  # cloning passes over all the data after each round
+
+
+@dataclass(frozen=True)
 class TrainConfig:
     name: str = "default"  # names the run folder runs/<name>/; default: the config file's stem
     env: EnvSection = field(default_factory=EnvSection)
@@ -185,6 +205,9 @@ class TrainConfig:
     # PettingZoo envs: which agents share a policy, {policy name: [agents]}; null: one policy for all the agents
     # (parameter sharing). Steps and frequencies then count agent steps (one per agent and env step).
     policies: dict | None = None
+    # Expert demonstrations (magbot_rl/demos.py), used once when a run starts (a resumed run has them in its replay
+    # buffer and weights already); null: none.
+    demos: DemosSection | None = None
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -221,6 +244,14 @@ def _hint_types(hint: Any) -> tuple[type, ...]:
     return (origin or hint,)
 
 
+def _optional_section(hint: Any) -> type | None:
+    """The dataclass of a section's annotation (``Section`` or ``Section | None``), else None."""
+    if dataclasses.is_dataclass(hint):
+        return hint
+    found = [arg for arg in typing.get_args(hint) if dataclasses.is_dataclass(arg)]
+    return found[0] if found else None
+
+
 def _section(cls: type, data: Any, path: str) -> Any:
     """Build dataclass ``cls`` from a mapping, checking keys and types."""
     if data is None:
@@ -230,13 +261,19 @@ def _section(cls: type, data: Any, path: str) -> Any:
     hints = typing.get_type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls)]
     values = {}
+    required = [f.name for f in dataclasses.fields(cls)
+                if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]  # fmt: skip
+    missing = [name for name in required if name not in data]
+    if missing:
+        raise ConfigError(f"config key '{path}.{missing[0]}' is missing; it has no default")
     for key, value in data.items():
         where = f"{path}.{key}" if path else str(key)
         if key not in names:
             section = f" in '{path}'" if path else ""
             raise ConfigError(f"unknown config key '{where}'; allowed keys{section}: {names}")
-        if dataclasses.is_dataclass(hints[key]):
-            values[key] = _section(hints[key], value, where)
+        section_type = _optional_section(hints[key])
+        if section_type is not None and not (value is None and section_type is not hints[key]):
+            values[key] = _section(section_type, value, where)
         else:
             _check_type(where, value, _hint_types(hints[key]))
             values[key] = value
@@ -380,6 +417,9 @@ def _check_values(c: TrainConfig) -> None:
             _choice("algorithm.policy", c.algorithm.policy, ("MlpPolicy",))
         if c.algorithm.her is not None:
             raise ConfigError(f"config key 'algorithm.her': {c.env.id} has no goal-conditioned observations for HER")
+        if c.demos is not None:
+            raise ConfigError(f"config key 'demos': demonstrations are recorded and used on the Gymnasium MagBot "
+                              f"envs; {c.env.id} is a PettingZoo env")  # fmt: skip
         _check_algorithm_kwargs(c.algorithm, c.env.n_envs * n_agents)
         _check_policy_kwargs(c.algorithm)
         return
@@ -395,6 +435,8 @@ def _check_values(c: TrainConfig) -> None:
         )
     _check_algorithm_kwargs(c.algorithm, c.env.n_envs)
     _check_policy_kwargs(c.algorithm)
+    if c.demos is not None:
+        _check_demos(c)
     if c.algorithm.her is not None:
         if c.algorithm.name not in OFF_POLICY:
             raise ConfigError(f"config key 'algorithm.her': HER needs an off-policy algorithm {list(OFF_POLICY)}")
@@ -418,12 +460,26 @@ def _check_values(c: TrainConfig) -> None:
                 GOAL_STRATEGIES)  # fmt: skip
 
 
+def _check_demos(c: TrainConfig) -> None:
+    """What the demonstrations are used for must exist for the algorithm."""
+    if not c.demos.prefill and not c.demos.bc_epochs:
+        raise ConfigError("config key 'demos': neither prefill nor bc_epochs > 0: the demonstrations would go unused")
+    if c.demos.dagger_rounds and not c.demos.bc_epochs:
+        raise ConfigError("config key 'demos.dagger_rounds': DAgger continues a behaviour cloning; set bc_epochs > 0")
+    if c.demos.prefill and c.algorithm.name not in OFF_POLICY:
+        raise ConfigError(f"config key 'demos.prefill': {c.algorithm.name} has no replay buffer to pre-fill "
+                          f"(off-policy: {list(OFF_POLICY)}); set prefill: false and clone with bc_epochs")  # fmt: skip
+    if c.demos.prefill and c.algorithm.her is not None and c.env.n_envs != 1:
+        raise ConfigError(f"config key 'demos.prefill': a HER replay buffer is pre-filled episode by episode in one "
+                          f"env; env.n_envs must be 1, got {c.env.n_envs}")  # fmt: skip
+
+
 def _check_values_common(c: TrainConfig) -> None:
     """The checks of every config, whatever its env: vec_env, algorithm name, VALUE_RULES, device, name."""
     _choice("env.vec_env", c.env.vec_env, VEC_ENVS)
     _choice("algorithm.name", c.algorithm.name, ALGORITHMS)
     for path, rule in VALUE_RULES.items():
-        value = functools.reduce(getattr, path.split("."), c)
+        value = functools.reduce(lambda section, key: getattr(section, key, None), path.split("."), c)
         if value is not None:
             _check_rule(path, value, rule)
     if not DEVICE_PATTERN.fullmatch(c.device):

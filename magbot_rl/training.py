@@ -54,6 +54,7 @@ from magbot_rl.config import (
     config_from_dict,
     load_config,
 )
+from magbot_rl.demos import DemoError
 from magbot_rl.multiagent import agent_vec_env, is_parallel_env, make_parallel_env
 
 CHECKPOINT_PATTERN = re.compile(r"(\d+)_steps")  # a checkpoint folder's name
@@ -177,6 +178,54 @@ def build_model(config: TrainConfig, venv, run_dir: Path):
         policy, venv, policy_kwargs=policy_kwargs(config), seed=config.seed, device=config.device,
         tensorboard_log=str(run_dir / "tb"), verbose=0, **kwargs,
     )  # fmt: skip
+
+
+DAGGER_SEED = 500_000  # DAgger's episodes: seeds from here (plus the run's seed), clear of eval.py's 1000000 up
+
+
+def load_demos(config: TrainConfig):
+    """The config's demonstrations (:class:`magbot_rl.demos.Demos`); DemoError unless they were recorded on the
+    config's env and options."""
+    from magbot_rl import demos
+
+    probe = make_env(config.env.id, config.env.kwargs)
+    try:
+        return demos.load(config.demos.path, probe, config.demos.episodes)
+    finally:
+        probe.close()
+
+
+def use_demos(config: TrainConfig, data, model, venv, run_dir: Path, progress_bar: bool) -> None:
+    """A new run's demonstrations: behaviour cloning (``demos.bc_epochs``), then the replay buffer's pre-fill
+    (``demos.prefill``); what was used goes to ``<run>/demos.json``."""
+    from magbot_rl import demos
+
+    d = config.demos
+    record = {"path": d.path, "episodes": data.episodes, "successes": data.successes, "transitions": len(data)}
+    print(f"demonstrations: {data.episodes} episodes ({data.successes} successful), {len(data)} transitions from "
+          f"{d.path}", flush=True)  # fmt: skip
+    if d.bc_epochs:
+        started = time.perf_counter()
+        demos.take_in_statistics(venv, data.observations)
+        losses = demos.behaviour_clone(model, data.observations, data.labels, d.bc_epochs, d.bc_batch_size,
+                                       d.bc_learning_rate, venv, progress=progress_bar)  # fmt: skip
+        record |= {"bc_losses": losses}
+        print(f"behaviour cloning: {d.bc_epochs} epochs, loss {losses[0]:.4f} -> {losses[-1]:.4f}", flush=True)
+        if d.dagger_rounds:
+            env = make_env(config.env.id, config.env.kwargs)
+            try:
+                record["dagger"] = demos.dagger(
+                    model, env, data.observations, data.labels, d.dagger_rounds, d.dagger_episodes,
+                    d.dagger_epochs, d.bc_batch_size, d.bc_learning_rate, DAGGER_SEED + config.seed, venv,
+                    progress=progress_bar,
+                )  # fmt: skip
+            finally:
+                env.close()
+        record["seconds"] = time.perf_counter() - started
+    if d.prefill:
+        record["prefilled"] = demos.prefill(model, data)
+        print(f"replay buffer pre-filled with {record['prefilled']} transitions", flush=True)
+    persistence.write_atomic(run_dir / "demos.json", (json.dumps(record, indent=1) + "\n").encode())
 
 
 class RunError(RuntimeError):
@@ -415,7 +464,17 @@ class SaveBestCallback(BaseCallback):
 
 class AtomicEvalCallback(EvalCallback):
     """SB3's EvalCallback, with ``evaluations.npz`` written to a temporary name and renamed into place (a kill while
-    SB3 writes it straight onto the file left a run that could neither resume nor plot)."""
+    SB3 writes it straight onto the file left a run that could neither resume nor plot); ``evaluate_first``: also
+    evaluate before the first step."""
+
+    def __init__(self, *args, evaluate_first: bool = False, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.evaluate_first = evaluate_first
+
+    def _on_training_start(self) -> None:
+        super()._on_training_start()
+        if self.evaluate_first and self.n_calls == 0:
+            self._on_step()  # n_calls 0 is a multiple of eval_freq: an evaluation at step 0
 
     def _on_step(self) -> bool:
         final = self.log_path  # SB3 appends .npz
@@ -452,9 +511,10 @@ class AtomicEvalCallback(EvalCallback):
         persistence.write_atomic(path, buffer.getvalue())
 
 
-def _callbacks(config: TrainConfig, run_dir: Path, eval_env, stop: StopRequest, steps: int,
-               n_slots: int) -> CallbackList:  # fmt: skip
-    """``n_slots``: the training vector env's slots (env copies, times agents for a PettingZoo env)."""
+def _callbacks(config: TrainConfig, run_dir: Path, eval_env, stop: StopRequest, steps: int, n_slots: int,
+               evaluate_first: bool = False) -> CallbackList:  # fmt: skip
+    """``n_slots``: the training vector env's slots (env copies, times agents for a PettingZoo env);
+    ``evaluate_first``: evaluate at step 0 too (a policy pre-trained on demonstrations can be the best)."""
     on_policy = config.algorithm.name not in OFF_POLICY
     callbacks = [
         CheckpointEveryCallback(run_dir, config.checkpoint_every_steps, stop, on_policy),
@@ -465,7 +525,7 @@ def _callbacks(config: TrainConfig, run_dir: Path, eval_env, stop: StopRequest, 
             eval_env, n_eval_episodes=config.eval.episodes * eval_env.num_envs,  # a PettingZoo env: a slot per agent
             eval_freq=max(1, config.eval.every_steps // n_slots),  # in calls: one call = n_slots steps
             log_path=str(run_dir / "eval"), deterministic=config.eval.deterministic,
-            callback_on_new_best=SaveBestCallback(run_dir), verbose=1,
+            callback_on_new_best=SaveBestCallback(run_dir), verbose=1, evaluate_first=evaluate_first,
         )  # fmt: skip
         evaluation.n_calls = steps // n_slots  # a resumed run keeps the schedule of evaluations
         previous = run_dir / "eval" / "evaluations.npz"
@@ -592,13 +652,16 @@ def train(config: TrainConfig, root: str | Path = "runs", resume: str | Path | N
         return rllib.train(config, root, resume, command, progress_bar)
     if resume is not None:
         run_dir, named = resolve_resume(Path(resume))
+        demonstrations = None  # a resumed run has them in its buffer and weights
     else:
+        demonstrations = None if config.demos is None else load_demos(config)  # a bad dataset: no run folder
         run_dir, named = new_run_dir(Path(root), config), None
     with run_lock(run_dir):
-        return _train_locked(config, run_dir, resume is not None, named, command, progress_bar, resume_without)
+        return _train_locked(config, run_dir, resume is not None, named, command, progress_bar, resume_without,
+                             demonstrations)  # fmt: skip
 
 
-def _train_locked(config, run_dir, resuming, named, command, progress_bar, resume_without):
+def _train_locked(config, run_dir, resuming, named, command, progress_bar, resume_without, demonstrations):
     import torch
 
     torch.set_num_threads(config.torch_threads)
@@ -642,6 +705,8 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
                                     norm_reward=False)  # fmt: skip
     if unit is None:
         model = build_model(config, venv, run_dir)
+        if demonstrations is not None:
+            use_demos(config, demonstrations, model, venv, run_dir, progress_bar)
     else:
         model = load_for_training(config, unit, manifest, venv, run_dir)
         model.set_random_seed(seed)
@@ -652,7 +717,8 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
     started = time.perf_counter()
     try:
         with StopRequest() as stop:
-            callbacks = _callbacks(config, run_dir, eval_env, stop, steps, venv.num_envs)
+            callbacks = _callbacks(config, run_dir, eval_env, stop, steps, venv.num_envs,
+                                   evaluate_first=demonstrations is not None)  # fmt: skip
             try:
                 model.learn(
                     remaining, callback=callbacks, tb_log_name=config.algorithm.name,
@@ -763,7 +829,7 @@ def main(argv: list[str] | None = None) -> int:
             config = load_config(args.config or DEFAULT_CONFIG, overrides)
         run_dir, finished = train(config, args.run_dir, args.resume, progress_bar=not args.no_progress,
                                   resume_without=tuple(args.resume_without))  # fmt: skip
-    except (ConfigError, RunError) as error:
+    except (ConfigError, RunError, DemoError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     if finished and not args.no_eval:
