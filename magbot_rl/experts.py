@@ -19,6 +19,7 @@ from magbot_rl.tasks.transport import TRANSPORT_GOAL_Y_M, TRANSPORT_START_Y_M, T
 CLOSED_ON_CUBE_M = 0.010  # commanded opening when gripping: the pads stop on the 16 mm cube and squeeze it
 LIFT_M = 0.03  # off the start pedestal
 CLEARANCE_M = 0.012  # above the goal pedestal while carrying
+TURN_BEFORE_GOAL_M = 0.08  # where the pick-and-place expert flips the cube: this far before the goal in x
 
 
 def _action_towards(env, waypoint: np.ndarray, single_track: bool | None = None) -> np.ndarray:
@@ -91,44 +92,57 @@ class ReachExpert:
 
 
 class PickPlaceExpert:
-    """Approach from behind with open fingers, grip, lift, (flip), carry, lower, open, back off."""
+    """Approach from behind with open fingers, grip, lift, (flip), carry, lower, open, back off. Each action is a
+    function of the state alone (no phase kept between calls), so that a policy that sees the state can clone it and
+    DAgger's labels of the states a learner visits agree with the demonstrations."""
 
     def __init__(self, env) -> None:
         self.env = env.unwrapped
-        self.reset()
 
     def reset(self) -> None:
-        self.phase, self.hold = 0, 0
+        pass
 
-    def __call__(self, observation) -> np.ndarray:
-        env, sim = self.env, self.env.sim
-        cube, _ = sim.cube_pose()
-        goal = env.task.goal[:3]
-        flip = env.task.config.flip
-        pose = sim.magbots[0].gripper_setpoint()
-        beta = np.pi if flip and self.phase >= 5 else 0.0
-        grip = lambda x, y, z, f: np.array([x, y, z + GRIP_ABOVE_CENTRE_M, -np.pi / 2, beta, 0.0, f])  # noqa: E731
+    def waypoint(self) -> tuple[np.ndarray, str]:
+        """The set-point to head for ``(7,)`` and the name of the step it belongs to."""
+        env, magbot = self.env, self.env.sim.magbots[0]
+        cube, goal, flip = env.sim.cube_pose()[0], env.task.goal[:3], env.task.config.flip
+        pose, target, measured = magbot.gripper_setpoint(), magbot.gripper_target(), magbot.gripper_pose()
         open_f, closed_f = GEOMETRY.finger_opening_max_m, CLOSED_ON_CUBE_M
         carry_z = max(env.task.start_height + LIFT_M, goal[2] + CLEARANCE_M)
-        middle_x = 0.5 * (env.task.start_x + goal[0])  # turn the cube here: mid-turn the movers' corners stick out
-        plan = [
-            grip(cube[0], cube[1] - 0.05, cube[2], open_f),  # 0: behind the cube
-            grip(cube[0], cube[1], cube[2], open_f),  # 1: around it
-            grip(cube[0], cube[1], cube[2], closed_f),  # 2: close
-            grip(pose[0], pose[1], carry_z, closed_f),  # 3: lift
-            grip(middle_x, goal[1], carry_z, closed_f),  # 4: halfway
-            grip(middle_x, goal[1], carry_z, closed_f),  # 5: flip there (beta -> pi) where asked
-            grip(goal[0], goal[1], carry_z, closed_f),  # 6: over the goal
-            grip(goal[0], goal[1], goal[2], closed_f),  # 7: lower onto it
-            grip(goal[0], goal[1], goal[2], open_f),  # 8: open
-            grip(goal[0], goal[1] - 0.06, goal[2], open_f),  # 9: back off
-        ]
-        waypoint = plan[min(self.phase, len(plan) - 1)]
-        if self.phase < len(plan) - 1 and _close(pose, waypoint):
-            self.hold += 1
-            if self.hold >= (8 if self.phase in (2, 8) else 2):  # let the pads settle on the cube
-                self.phase, self.hold = self.phase + 1, 0
-        return _action_towards(env, waypoint)
+        grip = lambda x, y, z, f, beta=pose[4]: np.array(  # noqa: E731
+            [x, y, z + GRIP_ABOVE_CENTRE_M, -np.pi / 2, beta, 0.0, f]
+        )
+        turned = not flip or abs(pose[4] - np.pi) < 0.01
+        if turned and np.abs(cube[:2] - goal[:2]).max() < 0.004 and abs(cube[2] - goal[2]) < 0.003:  # on the goal
+            if pose[6] < open_f - 2e-4 or measured[6] < open_f - 1e-3:  # open where it is: no pull on the cube
+                return np.append(pose[:6], open_f), "open"
+            return grip(goal[0], goal[1] - 0.06, goal[2], open_f), "back off"
+        if all(magbot.pad_contacts()) and pose[6] <= closed_f + 2e-4:  # holding it
+            over_goal = np.abs(pose[:2] - goal[:2]).max() < 1e-3
+            if over_goal and turned:
+                return grip(*goal, closed_f), "lower"
+            if pose[2] - GRIP_ABOVE_CENTRE_M < carry_z - 1e-3 and not over_goal:
+                return grip(pose[0], pose[1], carry_z, closed_f), "lift"
+            if not turned:  # turn the cube short of the goal: mid-turn the movers' corners stick out
+                x_turn = goal[0] + np.sign(pose[0] - goal[0]) * TURN_BEFORE_GOAL_M
+                if abs(pose[0] - x_turn) < 1e-3:
+                    return grip(x_turn, goal[1], carry_z, closed_f, np.pi), "flip"
+                return grip(x_turn, goal[1], carry_z, closed_f), "carry"
+            return grip(goal[0], goal[1], carry_z, closed_f), "carry"
+        at_cube = grip(*cube, pose[6], 0.0)
+        in_line = np.abs((pose - at_cube)[[0, 2]]).max() < 1e-3
+        arrived = np.abs(target - pose).max() < 2e-4  # at the set-point, not passing through it
+        closing = in_line and abs(pose[1] - cube[1]) < 1e-3 and target[6] < open_f - 2e-4  # closing was commanded
+        if (arrived and _close(pose, at_cube)) or closing:
+            return grip(*cube, closed_f, 0.0), "close"
+        if target[6] < open_f - 2e-4 or measured[6] < open_f - 1e-3:  # a grasp that missed: open where it is first
+            return np.append(pose[:6], open_f), "release"
+        if in_line and pose[1] < cube[1]:
+            return grip(*cube, open_f, 0.0), "around"
+        return grip(cube[0], cube[1] - 0.05, cube[2], open_f, 0.0), "behind"
+
+    def __call__(self, observation) -> np.ndarray:
+        return _action_towards(self.env, self.waypoint()[0])
 
 
 class TransportExpert:

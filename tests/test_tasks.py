@@ -120,10 +120,8 @@ def test_holding_the_cube_over_the_goal_pays_less_than_placing_it():
     env = gym.make("MagBot/PickPlace-v0")
     expert = expert_for(env)
 
-    def hover(obs):  # the expert, stopped at its waypoint 6: over the goal, cube 12 mm above it, fingers closed
-        expert.phase = min(expert.phase, 6)
-        expert.hold = 0 if expert.phase == 6 else expert.hold
-        return expert(obs)
+    def hover(obs):  # the expert, stopped where it would lower the cube: over the goal, 12 mm above it, gripped
+        return np.zeros(env.action_space.shape) if expert.waypoint()[1] == "lower" else expert(obs)
 
     hover.reset = expert.reset
     placed = _rollout(env, expert, seed=3, steps=1000)
