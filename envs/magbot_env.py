@@ -86,7 +86,9 @@ def step_outcome(
 class MagBotEnv(gym.Env):
     """One Gripper MagBot performing a task (by name, see :data:`magbot_rl.tasks.TASKS`); one step is one 40 ms
     control period. ``motion_limits`` (a mapping of :class:`~magbot_rl.control.planner.MotionLimits` fields) and
-    ``yaw_torque_nm`` override the movers' limits, for studies of the hardware's limits."""
+    ``yaw_torque_nm`` override the movers' limits, for studies of the hardware's limits. ``action_curve``
+    ("linear" or "cubic", :data:`~magbot_rl.control.action_maps.ACTION_CURVES`) maps an action component ``a`` to a
+    move of ``a`` or ``a**3`` full steps."""
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
 
@@ -100,14 +102,15 @@ class MagBotEnv(gym.Env):
         height: int = 360,
         motion_limits: dict | None = None,
         yaw_torque_nm: float | None = None,
+        action_curve: str = "linear",
         **task_options,
     ) -> None:
         tasks = {t.name: t for t in TASKS}
         if task not in tasks:
             raise ValueError(f"unknown task {task!r}; allowed: {list(tasks)}")
         check_env_options(
-            {"action_mode": action_mode, "axes": axes, "render_mode": render_mode, "width": width, "height": height,
-             "motion_limits": motion_limits, "yaw_torque_nm": yaw_torque_nm}
+            {"action_mode": action_mode, "action_curve": action_curve, "axes": axes, "render_mode": render_mode,
+             "width": width, "height": height, "motion_limits": motion_limits, "yaw_torque_nm": yaw_torque_nm}
         )  # fmt: skip
         try:
             self.task = tasks[task](**task_options)
@@ -120,7 +123,7 @@ class MagBotEnv(gym.Env):
             raise TypeError(f"{standard}{error}; environment options: {list(ENV_OPTIONS)}") from None
         self.action_mode = action_mode
         self.axes = tuple(axes) if axes is not None else self.task.default_axes
-        self.action_map = make_action_map(action_mode, self.axes, self.task.needs_mode_switch)
+        self.action_map = make_action_map(action_mode, self.axes, self.task.needs_mode_switch, action_curve)
         self.render_mode = render_mode
         self._view = SceneView(render_mode, width, height, self.metadata["render_fps"])
         scene = self.task.scene()

@@ -73,6 +73,7 @@ MANAGED_KWARGS = ("policy", "env", "policy_kwargs", "replay_buffer_class", "repl
 # The env's own options (besides the task's), with the types allowed for them (YAML's, and the env's defaults).
 ENV_OPTIONS: dict[str, tuple[type, ...]] = {
     "action_mode": (str,),
+    "action_curve": (str,),
     "axes": (list, tuple, type(None)),
     "render_mode": (str, type(None)),
     "width": (int,),
@@ -554,12 +555,12 @@ def _check_env_kwargs(kwargs: dict, task: type) -> None:
 
 def check_env_options(options: dict) -> None:
     """Check the env's own options (keys of :data:`ENV_OPTIONS`; the task's are checked by the task): their types,
-    ``action_mode`` and ``render_mode`` by name, ``axes`` a non-empty list of distinct pose fields, ``width`` and
-    ``height`` 1 to the model's offscreen buffer (OFFSCREEN_SIZE_PX), ``motion_limits`` numbers for
-    :meth:`MotionLimits.from_mapping` (and its range check), ``yaw_torque_nm`` positive. None means the env's
-    default. The env constructor and the config both call this. OptionError (a ValueError) naming the option, what
-    was given and what is allowed; TypeError for an unknown option."""
-    from magbot_rl.control.action_maps import ACTION_MODES
+    ``action_mode``, ``action_curve`` and ``render_mode`` by name, ``axes`` a non-empty list of distinct pose
+    fields, ``width`` and ``height`` 1 to the model's offscreen buffer (OFFSCREEN_SIZE_PX), ``motion_limits``
+    numbers for :meth:`MotionLimits.from_mapping` (and its range check), ``yaw_torque_nm`` positive. None means
+    the env's default. The env constructor and the config both call this. OptionError (a ValueError) naming the
+    option, what was given and what is allowed; TypeError for an unknown option."""
+    from magbot_rl.control.action_maps import ACTION_CURVES, ACTION_MODES
     from magbot_rl.control.planner import MotionLimits
     from magbot_rl.model.kinematics import POSE_FIELDS
 
@@ -574,7 +575,8 @@ def check_env_options(options: dict) -> None:
         if key in ENV_OPTION_RULES and value is not None and not ENV_OPTION_RULES[key].allows(value):
             raise OptionError(key, f"must be {ENV_OPTION_RULES[key].describe()}, got {value!r}")
     # Worded as the env's own errors were, so that the env can call this in their place.
-    for key, allowed in (("action_mode", ACTION_MODES), ("render_mode", (None, *RENDER_MODES))):
+    for key, allowed in (("action_mode", ACTION_MODES), ("action_curve", ACTION_CURVES),
+                         ("render_mode", (None, *RENDER_MODES))):  # fmt: skip
         if key in options and options[key] not in allowed:
             raise OptionError(key, f"unknown {key} {options[key]!r}; allowed: {list(allowed)}")
     axes = options.get("axes")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from magbot_rl.control.action_maps import MOVER_STEP
+from magbot_rl.control.action_maps import MOVER_STEP, action_for
 from magbot_rl.model.constants import GEOMETRY
 from magbot_rl.model.kinematics import inverse_kinematics
 from magbot_rl.tasks.pick_place import GRIP_ABOVE_CENTRE_M, PickPlaceTask
@@ -32,7 +32,7 @@ def _action_towards(env, waypoint: np.ndarray, single_track: bool | None = None)
             waypoint = magbot.gripper_target()
         movers = inverse_kinematics(waypoint, env.sim.scene.z_m, magbot.single_track())
         step = (movers - magbot.mover_targets()) / MOVER_STEP
-        return np.clip(step.ravel(), -1.0, 1.0)
+        return action_for(step.ravel(), env.action_map.curve)
     return gripper_action(magbot, action_map, waypoint, single_track)
 
 
@@ -40,7 +40,7 @@ def gripper_action(magbot, action_map, waypoint: np.ndarray, single_track: bool 
     """Gripper action of ``action_map`` moving ``magbot``'s target towards ``waypoint`` (7,) as far as one step
     allows; with the map's mode switch, set to ``single_track`` (None: keep the mode)."""
     delta = (waypoint - magbot.gripper_target())[action_map.axis_index] / action_map.axis_step
-    action = np.clip(delta, -1.0, 1.0)
+    action = action_for(delta, action_map.curve)
     if action_map.mode_switch:
         mode = magbot.single_track() if single_track is None else single_track
         action = np.append(action, 1.0 if mode else -1.0)
@@ -60,7 +60,7 @@ def _mode_switch_by_movers(env, waypoint: np.ndarray, single_track: bool) -> np.
         inward = np.array([-np.sin(heading), np.cos(heading)])  # from mover 3 towards the platform
         movers[2, :2] += (0.005 if single_track else -0.005) * inward
     step = (movers - sim.magbots[0].mover_targets()) / MOVER_STEP
-    return np.clip(step.ravel(), -1.0, 1.0)
+    return action_for(step.ravel(), env.action_map.curve)
 
 
 def _close(a: np.ndarray, b: np.ndarray, position_m: float = 1e-3, angle_rad: float = 0.01) -> bool:

@@ -255,3 +255,41 @@ def test_episode_end_reasons(success, collided, off_layout, warnings, expected):
     from envs.magbot_env import episode_end
 
     assert episode_end(success, collided, off_layout, warnings) == expected
+
+
+@pytest.mark.parametrize("mode", ["gripper", "movers"])
+def test_a_cubic_action_curve_moves_the_cube_of_the_action(mode):
+    # By hand: a full gripper action is 20 mm in x (a mover's: 20 mm in x too); half an action is 10 mm linear,
+    # 0.5**3 * 20 = 2.5 mm cubic; a full action is the same full step under both curves.
+    moved = {}
+    for curve in ("linear", "cubic"):
+        env = gym.make("MagBot/Reach-v0", action_mode=mode, action_curve=curve)
+        env.reset(seed=0)
+        magbot = env.unwrapped.magbot
+        read = (lambda: magbot.gripper_target()[0]) if mode == "gripper" else (lambda: magbot.mover_targets()[0, 0])
+        steps = []
+        for share in (0.5, 1.0, -1.0):
+            before = read()
+            action = np.zeros(env.action_space.shape)
+            action[0] = share
+            env.step(action)
+            steps.append(read() - before)
+        moved[curve] = steps
+        env.close()
+    np.testing.assert_allclose(moved["linear"], [0.010, 0.020, -0.020], atol=1e-9)
+    np.testing.assert_allclose(moved["cubic"], [0.0025, 0.020, -0.020], atol=1e-9)
+
+
+def test_the_experts_invert_the_cubic_curve():
+    env = gym.make("MagBot/PickPlace-v0", action_curve="cubic")
+    metrics = []
+    expert = expert_for(env)
+    observation, _ = env.reset(seed=5)
+    for _ in range(env.spec.max_episode_steps):
+        observation, _, terminated, truncated, info = env.step(expert(observation))
+        metrics.append(info["is_success"])
+        if terminated or truncated:
+            break
+    assert metrics[-1] and len(metrics) < 80  # as under the linear curve: about 59 steps
+    with pytest.raises(ValueError, match="unknown action_curve 'square'; allowed: \\['linear', 'cubic'\\]"):
+        gym.make("MagBot/Reach-v0", action_curve="square")

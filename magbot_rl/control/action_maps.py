@@ -18,6 +18,9 @@ if TYPE_CHECKING:
     from magbot_rl.robot import CommandReport, MagBot
 
 ACTION_MODES = ("gripper", "movers")
+# How an action component becomes a move: "linear" (a times the full step) or "cubic" (a**3 times it: the same full
+# step, and a resolution near zero that fine motions such as a grasp's last millimetres need).
+ACTION_CURVES = ("linear", "cubic")
 GRIPPER_STEP = dict(zip(POSE_FIELDS, (0.02, 0.02, 0.02, 0.1, 0.1, 0.1, 0.002)))  # full action per 40 ms step
 MOVER_STEP = np.array([0.02, 0.02, 1.0])  # full action per step for a mover's x, y (m) and gamma (rad)
 _TARGET_OBSERVATION_BOUND = 10.0  # commanded target minus measured, in full action steps, clipped to this
@@ -33,6 +36,17 @@ def validated_action(action, space: gym.spaces.Box) -> np.ndarray:
     return np.clip(action, space.low, space.high)
 
 
+def shaped(action: np.ndarray, curve: str) -> np.ndarray:
+    """The share of a full step that ``action`` (in [-1, 1]) moves, under ``curve`` (:data:`ACTION_CURVES`)."""
+    return action**3 if curve == "cubic" else action
+
+
+def action_for(steps: np.ndarray, curve: str) -> np.ndarray:
+    """The action moving ``steps`` full steps (clipped to one), the inverse of :func:`shaped`."""
+    steps = np.clip(steps, -1.0, 1.0)
+    return np.cbrt(steps) if curve == "cubic" else steps
+
+
 @dataclass(frozen=True)
 class GripperDeltaMap:
     """Deltas of chosen gripper-pose axes (a full action moves an axis by :data:`GRIPPER_STEP`), routed through
@@ -40,6 +54,7 @@ class GripperDeltaMap:
 
     axes: tuple[str, ...] = ("x", "y", "z")
     mode_switch: bool = False
+    curve: str = "linear"  # one of ACTION_CURVES
     axis_index: np.ndarray = field(init=False, repr=False)  # (A,) pose indices of the axes
     axis_step: np.ndarray = field(init=False, repr=False)  # (A,) what a full action moves them (m, rad)
     space: gym.spaces.Box = field(init=False, repr=False)
@@ -57,7 +72,7 @@ class GripperDeltaMap:
         """Command ``action`` ``(A [+ 1],)``; raises only for a malformed or non-finite action."""
         action = validated_action(action, self.space)
         candidate = magbot.gripper_target()
-        candidate[self.axis_index] += action[: len(self.axes)] * self.axis_step
+        candidate[self.axis_index] += shaped(action[: len(self.axes)], self.curve) * self.axis_step
         single_track = bool(action[-1] > 0) if self.mode_switch else None
         return magbot.command_gripper(candidate, single_track)
 
@@ -77,6 +92,7 @@ class MoverDeltaMap:
     """Deltas of the three movers' x, y, gamma (a full action moves them by :data:`MOVER_STEP`), projected
     jointly onto what the linkage can follow (:meth:`magbot_rl.robot.MagBot.command_movers`)."""
 
+    curve: str = "linear"  # one of ACTION_CURVES
     space: gym.spaces.Box = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -86,7 +102,7 @@ class MoverDeltaMap:
         """Command ``action`` ``(9,)`` (movers 1..3 x (x, y, gamma)); raises only for a malformed or non-finite
         action."""
         action = validated_action(action, self.space)
-        return magbot.command_movers(magbot.mover_targets() + action.reshape(3, 3) * MOVER_STEP)
+        return magbot.command_movers(magbot.mover_targets() + shaped(action, self.curve).reshape(3, 3) * MOVER_STEP)
 
     def observation(self, magbot: MagBot) -> np.ndarray:
         """Commanded mover targets minus measured movers, in full action steps ``(9,)``."""
@@ -99,10 +115,13 @@ class MoverDeltaMap:
         return -bound, bound
 
 
-def make_action_map(action_mode: str, axes: tuple[str, ...], mode_switch: bool) -> GripperDeltaMap | MoverDeltaMap:
-    """The map of an action mode (:data:`ACTION_MODES`)."""
+def make_action_map(action_mode: str, axes: tuple[str, ...], mode_switch: bool,
+                    curve: str = "linear") -> GripperDeltaMap | MoverDeltaMap:  # fmt: skip
+    """The map of an action mode (:data:`ACTION_MODES`) with an action curve (:data:`ACTION_CURVES`)."""
+    if curve not in ACTION_CURVES:
+        raise ValueError(f"unknown action_curve {curve!r}; allowed: {list(ACTION_CURVES)}")
     if action_mode == "gripper":
-        return GripperDeltaMap(tuple(axes), mode_switch)
+        return GripperDeltaMap(tuple(axes), mode_switch, curve)
     if action_mode == "movers":
-        return MoverDeltaMap()
+        return MoverDeltaMap(curve)
     raise ValueError(f"unknown action_mode {action_mode!r}; allowed: {list(ACTION_MODES)}")
