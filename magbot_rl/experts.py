@@ -118,10 +118,13 @@ class PickPlaceExpert:
                 return np.append(pose[:6], open_f), "open"
             return grip(goal[0], goal[1] - 0.06, goal[2], open_f), "back off"
         if all(magbot.pad_contacts()) and pose[6] <= closed_f + 2e-4:  # holding it
-            over_goal = np.abs(pose[:2] - goal[:2]).max() < 1e-3
-            if over_goal and turned:
+            # Margins wide enough that a policy cloning this does not flip between steps on a millimetre: lower once
+            # over the goal (and keep lowering within 4 mm of it), lift straight up only while 5 mm short of the
+            # carrying height (closer, carrying corrects the height on the way).
+            off_goal, below_carry = np.abs(pose[:2] - goal[:2]).max(), carry_z - (pose[2] - GRIP_ABOVE_CENTRE_M)
+            if turned and (off_goal < 1e-3 or (off_goal < 4e-3 and below_carry > 2e-3)):
                 return grip(*goal, closed_f), "lower"
-            if pose[2] - GRIP_ABOVE_CENTRE_M < carry_z - 1e-3 and not over_goal:
+            if below_carry > 5e-3:
                 return grip(pose[0], pose[1], carry_z, closed_f), "lift"
             if not turned:  # turn the cube short of the goal: mid-turn the movers' corners stick out
                 x_turn = goal[0] + np.sign(pose[0] - goal[0]) * TURN_BEFORE_GOAL_M
