@@ -129,7 +129,7 @@ HER_RULES: dict[str, Rule] = {"n_sampled_goal": Rule(low=0)}
 # Ranges of the TrainConfig values by dotted key (their types come from the dataclasses).
 VALUE_RULES: dict[str, Rule] = {
     "env.n_envs": AT_LEAST_ONE,
-    "total_timesteps": AT_LEAST_ONE,
+    "total_timesteps": Rule(low=0),  # 0: a policy cloned from demonstrations, no RL (_check_values)
     "eval.every_steps": Rule(low=0),
     "eval.episodes": AT_LEAST_ONE,
     "checkpoint_every_steps": Rule(low=0),
@@ -197,7 +197,7 @@ class TrainConfig:
     name: str = "default"  # names the run folder runs/<name>/; default: the config file's stem
     env: EnvSection = field(default_factory=EnvSection)
     algorithm: AlgorithmSection = field(default_factory=AlgorithmSection)
-    total_timesteps: int = 30_000  # env steps to train for (in all, across resumes)
+    total_timesteps: int = 30_000  # env steps to train for (in all, across resumes); 0 with demos: cloning only
     eval: EvalSection = field(default_factory=EvalSection)
     checkpoint_every_steps: int = 10_000  # save model, replay buffer and normalisation (0: only at the end)
     seed: int = 0  # 0 to 2**32 - 1
@@ -477,6 +477,9 @@ def _check_demos(c: TrainConfig) -> None:
 
 def _check_values_common(c: TrainConfig) -> None:
     """The checks of every config, whatever its env: vec_env, algorithm name, VALUE_RULES, device, name."""
+    if c.total_timesteps == 0 and not (c.demos is not None and c.demos.bc_epochs):
+        raise ConfigError("config key 'total_timesteps': 0 trains nothing; it is allowed only for a policy cloned "
+                          "from demonstrations (demos.bc_epochs > 0), else at least 1")  # fmt: skip
     _choice("env.vec_env", c.env.vec_env, VEC_ENVS)
     _choice("algorithm.name", c.algorithm.name, ALGORITHMS)
     for path, rule in VALUE_RULES.items():

@@ -113,7 +113,9 @@ class PickPlaceExpert:
             [x, y, z + GRIP_ABOVE_CENTRE_M, -np.pi / 2, beta, 0.0, f]
         )
         turned = not flip or abs(pose[4] - np.pi) < 0.01
-        if turned and np.abs(cube[:2] - goal[:2]).max() < 0.004 and abs(cube[2] - goal[2]) < 0.003:  # on the goal
+        on_goal = np.abs(cube[:2] - goal[:2]).max() < 0.004 and abs(cube[2] - goal[2]) < 0.003
+        lowered = np.abs(pose[:3] - grip(*goal, 0.0)[:3]).max() < 1e-3  # at the place pose (the cube may sit askew)
+        if turned and (on_goal or lowered):
             if pose[6] < open_f - 2e-4 or measured[6] < open_f - 1e-3:  # open where it is: no pull on the cube
                 return np.append(pose[:6], open_f), "open"
             return grip(goal[0], goal[1] - 0.06, goal[2], open_f), "back off"
@@ -186,16 +188,16 @@ class TransportExpert:
 
 class SingleTrackExpert:
     """Switch to single-track mode with the platform low (mover 3 in line), wait at the start while the oncoming
-    mover would meet us in a one-tile corridor, then drive along the corridor line into area B."""
+    mover would meet us in a one-tile corridor, then drive along the corridor line into area B. Each action is a
+    function of the state (what the observation shows: the oncoming mover and the time until it sets off)."""
 
     PASSAGE_S = 7.0  # time to get through, with margin
 
     def __init__(self, env) -> None:
         self.env = env.unwrapped
-        self.reset()
 
     def reset(self) -> None:
-        self.phase = 0
+        pass
 
     def _may_go(self) -> bool:
         task, now = self.env.task, self.env.sim.time_s
@@ -204,25 +206,23 @@ class SingleTrackExpert:
         parked = np.allclose(task.oncoming_schedule(now), task.route[-1])
         return parked or task.depart_s > now + self.PASSAGE_S
 
-    def __call__(self, observation) -> np.ndarray:
-        env, sim = self.env, self.env.sim
-        pose = sim.magbots[0].gripper_setpoint()
-        low_z = GEOMETRY.z_p_min + 0.002 + sim.scene.z_m + GEOMETRY.n  # mover 3 right below the platform
+    def waypoint(self) -> tuple[np.ndarray, str]:
+        """The set-point to head for ``(7,)`` and the name of the step it belongs to."""
+        env, magbot = self.env, self.env.sim.magbots[0]
+        pose = magbot.gripper_setpoint()
+        low_z = GEOMETRY.z_p_min + 0.002 + env.sim.scene.z_m + GEOMETRY.n  # mover 3 right below the platform
         start_x, start_y = env.task.route[-1][0], 0.32
-        plan = [
-            np.array([start_x, start_y, low_z, 0.0, 0.0, 0.0, 0.0]),  # 0: single-track, platform low
-            np.array([start_x, start_y, low_z, 0.0, 0.0, 0.0, 0.0]),  # 1: wait for the corridor
-            np.array([start_x, CORRIDOR_Y_M, low_z, 0.0, 0.0, 0.0, 0.0]),  # 2: onto the corridor line
-            np.array([env.task.goal[0] + 0.05, CORRIDOR_Y_M, low_z, 0.0, 0.0, 0.0, 0.0]),  # 3: through
-        ]
-        waypoint = plan[self.phase]
-        arrived = _close(pose, waypoint) and sim.magbots[0].single_track() and not sim.magbots[0].switching_mode()
-        if self.phase == 1:
-            if self._may_go():
-                self.phase = 2
-        elif self.phase < len(plan) - 1 and arrived:
-            self.phase += 1
-        return _action_towards(env, waypoint, single_track=True)
+        line = lambda x, y: np.array([x, y, low_z, 0.0, 0.0, 0.0, 0.0])  # noqa: E731
+        ready = magbot.single_track() and not magbot.switching_mode()
+        if ready and abs(pose[1] - CORRIDOR_Y_M) < 0.02:  # the last 2 cm onto the line while setting off along it
+            return line(env.task.goal[0] + 0.05, CORRIDOR_Y_M), "through"
+        at_start = np.abs(pose[:3] - line(start_x, start_y)[:3]).max() < 5e-3  # 5 mm: a cloned policy hovers
+        if ready and (pose[1] > start_y + 5e-3 or (at_start and self._may_go())):
+            return line(start_x, CORRIDOR_Y_M), "onto the line"  # once off the start, go on
+        return line(start_x, start_y), "start"
+
+    def __call__(self, observation) -> np.ndarray:
+        return _action_towards(self.env, self.waypoint()[0], single_track=True)
 
 
 EXPERTS = {

@@ -144,6 +144,23 @@ def test_a_short_training_run_uses_demonstrations(reach_demos, tmp_path):
     assert (run / "best" / "model.zip").is_file() and (run / "final" / "model.zip").is_file()
 
 
+def test_a_run_of_no_rl_steps_is_the_cloned_policy(tmp_path):
+    path = tmp_path / "reach-forty-v0"
+    demos.record("MagBot/Reach-v0", path, episodes=40, seed=100, progress=False)
+    tmp_path = tmp_path / "runs"
+    args = ["reach_ppo_demos", "--run-dir", str(tmp_path), "--no-progress", "--no-eval", "--set", "total_timesteps=0",
+            "--set", "eval.episodes=3", "--set", f"demos={{path: {path}, prefill: false, bc_epochs: 500}}"]  # fmt: skip
+    assert main(args) == 0
+    (run,) = (tmp_path / "reach_ppo_demos").iterdir()
+    with np.load(run / "eval" / "evaluations.npz") as history:
+        assert history["timesteps"].tolist() == [0]
+        successes = history["successes"]
+    assert successes.mean() == 1.0  # 40 demonstrations of heading for the target are enough for Reach
+    assert (run / "final" / "model.zip").is_file() and (run / "best" / "model.zip").is_file()
+    with pytest.raises(ConfigError, match="0 trains nothing"):
+        config_from_dict({"total_timesteps": 0})
+
+
 def test_a_dataset_of_another_env_is_refused_before_a_run_folder_exists(reach_demos, tmp_path):
     path, _ = reach_demos
     command = [sys.executable, str(ROOT / "train.py"), "reach_sac", "--run-dir", str(tmp_path), "--no-progress",

@@ -266,14 +266,14 @@ def test_a_cubic_action_curve_moves_the_cube_of_the_action(mode):
         env = gym.make("MagBot/Reach-v0", action_mode=mode, action_curve=curve)
         env.reset(seed=0)
         magbot = env.unwrapped.magbot
-        read = (lambda: magbot.gripper_target()[0]) if mode == "gripper" else (lambda: magbot.mover_targets()[0, 0])
         steps = []
         for share in (0.5, 1.0, -1.0):
-            before = read()
+            before = magbot.gripper_target()[0] if mode == "gripper" else magbot.mover_targets()[0, 0]
             action = np.zeros(env.action_space.shape)
             action[0] = share
             env.step(action)
-            steps.append(read() - before)
+            after = magbot.gripper_target()[0] if mode == "gripper" else magbot.mover_targets()[0, 0]
+            steps.append(after - before)
         moved[curve] = steps
         env.close()
     np.testing.assert_allclose(moved["linear"], [0.010, 0.020, -0.020], atol=1e-9)

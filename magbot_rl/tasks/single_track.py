@@ -115,11 +115,12 @@ class SingleTrackTask(Task):
         oncoming_mover = sim.free_movers[0]
         oncoming = np.concatenate([oncoming_mover.pose()[:2], oncoming_mover.velocity()[:2]])
         corridor = [AREA_A_COLUMNS * TILE_M, AREA_B_X_M, CORRIDOR_Y_M, self.config.corridor_tiles * TILE_M]
-        return np.concatenate([oncoming, corridor, self.goal, self.goal - self.achieved_goal(sim)])
+        departs_in_s = max(self.depart_s - sim.time_s, 0.0)  # the traffic's schedule, which its controller knows
+        return np.concatenate([oncoming, [departs_in_s], corridor, self.goal, self.goal - self.achieved_goal(sim)])
 
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        low = np.array([-0.5, -0.5, -3.0, -3.0, 0.0, 0.0, 0.0, 0.0, 0.0, -3.0])
-        high = np.array([3.0, 2.0, 3.0, 3.0, 3.0, 3.0, 2.0, 1.0, 3.0, 3.0])
+        low = np.array([-0.5, -0.5, -3.0, -3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -3.0])
+        high = np.array([3.0, 2.0, 3.0, 3.0, ONCOMING_START_RANGE_S[1], 3.0, 3.0, 2.0, 1.0, 3.0, 3.0])
         return low, high
 
     def goal_terms(self, achieved: np.ndarray, desired: np.ndarray, success: np.ndarray) -> dict[str, np.ndarray]:
