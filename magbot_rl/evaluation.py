@@ -364,7 +364,18 @@ def plot_run(run_dir: Path, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     run_dir = Path(run_dir)
-    fig, (ax_return, ax_success) = plt.subplots(1, 2, figsize=(11, 4))
+    demos_file = run_dir / "demos.json"
+    dagger = json.loads(demos_file.read_text()).get("dagger", []) if demos_file.is_file() else []
+    fig, axes = plt.subplots(1, 3 if dagger else 2, figsize=(16 if dagger else 11, 4))
+    ax_return, ax_success = axes[:2]
+    if dagger:  # the policy's success in each DAgger round, before that round's cloning
+        rounds = np.arange(1, len(dagger) + 1)
+        axes[2].plot(rounds, [r["successes"] / r["episodes"] for r in dagger], "o-", label="policy, DAgger round")
+        axes[2].set_xlabel(f"DAgger round ({dagger[0]['episodes']} episodes each)")
+        axes[2].set_ylabel("success rate")
+        axes[2].set_ylim(-0.02, 1.02)
+        axes[2].grid(alpha=0.3)
+        axes[2].legend()
     monitor = _training_episodes(run_dir / "monitor")
     if len(monitor):
         window = max(1, len(monitor) // 20)

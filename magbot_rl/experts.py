@@ -152,17 +152,18 @@ class PickPlaceExpert:
 
 class TransportExpert:
     """Wait before each lane until its traffic mover will stay clear of the MagBot's width for the crossing,
-    then cross to the next waiting spot; finally move to the goal."""
+    then cross to the next waiting spot; finally move to the goal. Each action is a function of the state: where
+    the gripper is says which lane comes next, and once it has left a waiting spot it goes on."""
 
     CROSSING_S = 1.6  # time the MagBot's movers spend in a lane, from the start of a crossing, with margin
     BAND_M = 0.345 + 0.0775 + 0.03  # the traffic keeps this far in x from the platform: footprints plus margin
+    SPOTS_Y_M = (TRANSPORT_START_Y_M, 1.163, TRANSPORT_GOAL_Y_M)  # before lane 1, between the lanes, the goal row
 
     def __init__(self, env) -> None:
         self.env = env.unwrapped
-        self.reset()
 
     def reset(self) -> None:
-        self.lane, self.crossing = 0, False
+        pass
 
     def _clear(self, lane: int, x_platform: float) -> bool:
         task, time_s = self.env.task, self.env.sim.time_s
@@ -171,19 +172,25 @@ class TransportExpert:
                 return False
         return True
 
-    def __call__(self, observation) -> np.ndarray:
-        env, sim = self.env, self.env.sim
-        pose, target = sim.magbots[0].gripper_setpoint(), sim.magbots[0].gripper_target()
-        spots = [TRANSPORT_START_Y_M, 1.163, TRANSPORT_GOAL_Y_M]  # before lane 1, between the lanes, the goal row
-        if self.crossing and abs(pose[1] - spots[self.lane + 1]) < 1e-3:
-            self.lane, self.crossing = self.lane + 1, False
-        if not self.crossing and self.lane < 2 and self._clear(self.lane, pose[0]):
-            self.crossing = True
-        waypoint = target.copy()
-        waypoint[1] = spots[self.lane + 1] if self.crossing else spots[self.lane]
-        if self.lane == 2:
+    def waypoint(self) -> tuple[np.ndarray, str]:
+        """The set-point to head for ``(7,)`` and the name of the step it belongs to."""
+        env, magbot = self.env, self.env.sim.magbots[0]
+        pose, waypoint = magbot.gripper_setpoint(), magbot.gripper_target()
+        spots = self.SPOTS_Y_M
+        margin = 5e-3  # in y: wide enough for a policy that clones this
+        if pose[1] >= spots[2] - margin:
             waypoint[:2] = env.task.goal[:2]
-        return _action_towards(env, waypoint)
+            return waypoint, "to the goal"
+        lane = 0 if pose[1] < spots[1] - margin else 1  # the lane ahead
+        started = pose[1] > spots[lane] + margin  # a crossing once started goes on
+        if started or (pose[1] > spots[lane] - margin and self._clear(lane, pose[0])):
+            waypoint[1] = spots[lane + 1]
+            return waypoint, f"cross lane {lane + 1}"
+        waypoint[1] = spots[lane]
+        return waypoint, f"wait for lane {lane + 1}"
+
+    def __call__(self, observation) -> np.ndarray:
+        return _action_towards(self.env, self.waypoint()[0])
 
 
 class SingleTrackExpert:

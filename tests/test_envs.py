@@ -293,3 +293,23 @@ def test_the_experts_invert_the_cubic_curve():
     assert metrics[-1] and len(metrics) < 80  # as under the linear curve: about 59 steps
     with pytest.raises(ValueError, match="unknown action_curve 'square'; allowed: \\['linear', 'cubic'\\]"):
         gym.make("MagBot/Reach-v0", action_curve="square")
+
+
+@pytest.mark.parametrize("env_id", ["MagBot/PickPlace-v0", "MagBot/Transport-v0", "MagBot/SingleTrack-v0"])
+def test_the_experts_keep_no_state_between_calls(env_id):
+    # A fresh expert on a copy of the env, made mid-episode, acts as the one that has run since the reset: the
+    # action is a function of the state, so the labels it gives a learner's states agree with its demonstrations.
+    import copy
+
+    env = gym.make(env_id)
+    expert = expert_for(env)
+    observation, _ = env.reset(seed=11)
+    for step in range(120):
+        if step in (10, 30):
+            twin = copy.deepcopy(env)
+            fresh = expert_for(twin)
+            np.testing.assert_array_equal(fresh(None), expert(observation))
+        observation, _, terminated, truncated, _ = env.step(expert(observation))
+        if terminated or truncated:
+            break
+    assert step >= 30

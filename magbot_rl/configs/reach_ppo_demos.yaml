@@ -24,7 +24,7 @@ demos:
   path: demos/reach-expert-v0
   prefill: false
   bc_epochs: 50
-total_timesteps: 20000
+total_timesteps: 10000
 eval:
   every_steps: 5000
   episodes: 20
