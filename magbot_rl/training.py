@@ -222,6 +222,7 @@ def use_demos(config: TrainConfig, data, model, venv, run_dir: Path, progress_ba
             finally:
                 env.close()
         record["seconds"] = time.perf_counter() - started
+        print(f"cloning{' and DAgger' if d.dagger_rounds else ''} took {record['seconds']:.0f} s", flush=True)
     if d.prefill:
         record["prefilled"] = demos.prefill(model, data)
         print(f"replay buffer pre-filled with {record['prefilled']} transitions", flush=True)
