@@ -198,7 +198,7 @@ class SingleTrackExpert:
     mover would meet us in a one-tile corridor, then drive along the corridor line into area B. Each action is a
     function of the state (what the observation shows: the oncoming mover and the time until it sets off)."""
 
-    PASSAGE_S = 7.0  # time to get through, with margin
+    PASSAGE_S = 9.0  # time to get through, with a margin a cloned policy keeps too (7 s did not: it met the mover)
 
     def __init__(self, env) -> None:
         self.env = env.unwrapped
