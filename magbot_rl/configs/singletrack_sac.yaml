@@ -1,6 +1,6 @@
 # SingleTrack (through the one-tile corridor past an oncoming mover) with SAC.
 # Budget: 40,000 env steps, 2107 s on the 2-core CPU machine (three other trainings beside it; 909 s with one).
-# Committed as docs/results/singletrack_sac.
+# Was committed as docs/results/singletrack_sac; removed when the observation gained the departure time.
 # Result: not learned in this budget: 0 % in every evaluation and 0 % over 50 deterministic episodes of eval.py,
 # which end in the oncoming mover (1.00 mover-mover collisions per episode); the scripted expert: 100 %.
 env:
