@@ -16,6 +16,7 @@ dotted path, e.g. ``algorithm.kwargs.learning_rate``) and what is allowed there.
     seed: 0
     device: cpu
     torch_threads: 1
+    demos: null  # or {path: demos/<name>-v0, prefill: true, bc_epochs: 0, dagger_rounds: 0, ...} (DemosSection)
 
 Frequencies are in environment steps (summed over the vectorised envs). Ranges are declared once, in the tables
 below (algorithm arguments, policy and HER options, counts) and in the task configs' fields (env.kwargs, see

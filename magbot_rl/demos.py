@@ -228,17 +228,16 @@ def load(path: str | Path, env=None, episodes: int | None = None) -> Demos:
 RENDER_OPTIONS = ("render_mode", "width", "height")  # options that change no step
 
 
-def resolved_options(env_id: str, options: dict) -> dict:
-    """Every env and task option of ``env_id`` made with ``options``, defaults filled in (render options left
-    out, lists as tuples), so that two ways of writing the same env compare equal."""
+def resolved_options(env_class: type, env_id: str, options: dict) -> dict:
+    """Every env and task option of ``env_id`` (an ``env_class``) made with ``options``, defaults filled in
+    (render options left out, lists as tuples), so that two ways of writing the same env compare equal."""
     import dataclasses
     import inspect
 
-    from envs.magbot_env import MagBotEnv
     from magbot_rl.tasks import TASKS
 
     task = next(t for t in TASKS if t.name == env_id)
-    defaults = {name: p.default for name, p in inspect.signature(MagBotEnv.__init__).parameters.items()
+    defaults = {name: p.default for name, p in inspect.signature(env_class.__init__).parameters.items()
                 if p.default is not inspect.Parameter.empty}  # fmt: skip
     merged = {**defaults, **dataclasses.asdict(task.config_type()), **options}
     return {k: tuple(v) if isinstance(v, list) else v for k, v in merged.items() if k not in RENDER_OPTIONS}
@@ -252,7 +251,10 @@ def _check_matches(dataset, env, path) -> None:
     if theirs is not None:
         options = {k: v for k, v in (spec.kwargs or {}).items() if k != "task"}
         wanted = {k: v for k, v in (theirs.kwargs or {}).items() if k != "task"}
-        if spec.id != theirs.id or resolved_options(spec.id, options) != resolved_options(theirs.id, wanted):
+        env_class = type(env.unwrapped)
+        if spec.id != theirs.id or resolved_options(env_class, spec.id, options) != resolved_options(
+            env_class, theirs.id, wanted
+        ):
             raise DemoError(f"{str(path)!r} was recorded on {spec.id} with options {options}; this run's env is "
                             f"{theirs.id} with options {wanted}: record demonstrations on the run's env")  # fmt: skip
     single = lambda space: getattr(env, "single_" + space, None) or getattr(env, space)  # noqa: E731
