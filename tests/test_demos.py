@@ -234,3 +234,14 @@ def test_demos_must_fit_the_algorithm():
         config_from_dict({"env": {"id": "MagBot/PickPlace-v0", "n_envs": 2}, "algorithm": her, "demos": {"path": "d"}})
     with pytest.raises(ConfigError, match="PettingZoo"):
         config_from_dict({"env": {"id": "magbot_movers_v0"}, "demos": {"path": "d"}})
+
+
+def test_the_committed_pickplace_clone_evaluates_and_places_the_cube(tmp_path):
+    # The README's pickplace_demos row (97 of 100 on these seeds) from the committed files, cubic actions and all.
+    report = tmp_path / "pickplace.json"
+    command = [sys.executable, str(ROOT / "eval.py"), str(ROOT / "docs/results/pickplace_demos"), "--episodes", "10",
+               "--json", str(report)]  # fmt: skip
+    result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    metrics = json.loads(report.read_text())
+    assert metrics["env_kwargs"]["action_curve"] == "cubic" and metrics["success_rate"] >= 0.8
