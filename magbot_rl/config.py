@@ -466,6 +466,13 @@ def _check_demos(c: TrainConfig) -> None:
     """What the demonstrations are used for must exist for the algorithm."""
     if not c.demos.prefill and not c.demos.bc_epochs:
         raise ConfigError("config key 'demos': neither prefill nor bc_epochs > 0: the demonstrations would go unused")
+    from magbot_rl.demos import DAGGER_SEED, EVAL_SEED
+
+    last_dagger_seed = DAGGER_SEED + c.seed + c.demos.dagger_rounds * c.demos.dagger_episodes - 1
+    if c.demos.dagger_rounds and last_dagger_seed >= EVAL_SEED:
+        raise ConfigError(f"config key 'seed': with DAgger, seeds {DAGGER_SEED + c.seed} to {last_dagger_seed} would "
+                          f"reach eval.py's ({EVAL_SEED} and up); use a seed below "
+                          f"{EVAL_SEED - DAGGER_SEED - c.demos.dagger_rounds * c.demos.dagger_episodes}")  # fmt: skip
     if c.demos.dagger_rounds and not c.demos.bc_epochs:
         raise ConfigError("config key 'demos.dagger_rounds': DAgger continues a behaviour cloning; set bc_epochs > 0")
     if c.demos.prefill and c.algorithm.name not in OFF_POLICY:

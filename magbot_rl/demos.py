@@ -25,6 +25,7 @@ import gymnasium as gym
 import numpy as np
 
 EVAL_SEED = 1_000_000  # eval.py's first episode seed: demonstrations stay below it
+DAGGER_SEED = 500_000  # DAgger's episodes: seeds from here plus the run's seed, below EVAL_SEED (checked by config)
 INFO_FLAGS = ("released", "is_success")
 
 
@@ -106,8 +107,9 @@ def _step_data_callback(reward_keys: tuple[str, ...], action_size: int):
 def record(env_id: str, out: str | Path, episodes: int, seed: int = 0, env_kwargs: dict | None = None,
            noise_std: float = 0.0, progress: bool = True) -> dict:  # fmt: skip
     """Run the env's scripted expert for ``episodes`` episodes (seeds ``seed``, ``seed + 1``, ...) and write them as
-    a Minari dataset at ``out``; ``noise_std`` (a share of the action range) perturbs the executed action, never the
-    label. Returns a summary: episodes, steps, successes."""
+    a Minari dataset at ``out``; ``noise_std`` (the standard deviation as a share of half the action range: on
+    [-1, 1], the std itself) perturbs the executed action, never the label. Returns a summary: episodes, steps,
+    successes."""
     from minari import DataCollector
 
     from magbot_rl.experts import expert_for
@@ -376,7 +378,7 @@ def dagger(model, env, observations, labels: np.ndarray, rounds: int, episodes: 
             expert.reset()
             done = False
             while not done:
-                wanted.append(np.asarray(expert(observation), dtype=np.float32))  # also moves the expert's phase
+                wanted.append(np.asarray(expert(observation), dtype=np.float32))
                 visited.append(observation)
                 action = model.predict(_normalised(venv, observation), deterministic=True)[0]
                 observation, _, terminated, truncated, info = env.step(action)
@@ -408,7 +410,7 @@ def main(argv: list[str] | None = None) -> int:
     rec.add_argument("--episodes", type=int, default=100)
     rec.add_argument("--seed", type=int, default=0, help=f"first episode seed (then +1); below {EVAL_SEED}")
     rec.add_argument("--noise-std", type=float, default=0.0,
-                     help="Gaussian noise on the executed action, a share of its range (the label stays)")  # fmt: skip
+                     help="std of Gaussian noise on the executed action, a share of half its range")  # fmt: skip
     rec.add_argument("--out", required=True, help="the dataset folder to write, named <name>-v<N>")
     rec.add_argument("--no-progress", action="store_true")
     show = commands.add_parser("show", help="summarise a dataset")

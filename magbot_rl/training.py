@@ -180,19 +180,24 @@ def build_model(config: TrainConfig, venv, run_dir: Path):
     )  # fmt: skip
 
 
-DAGGER_SEED = 500_000  # DAgger's episodes: seeds from here (plus the run's seed), clear of eval.py's 1000000 up
-
-
 def load_demos(config: TrainConfig):
     """The config's demonstrations (:class:`magbot_rl.demos.Demos`); DemoError unless they were recorded on the
-    config's env and options."""
+    config's env and options and, to be pre-filled, fit the replay buffer."""
     from magbot_rl import demos
 
     probe = make_env(config.env.id, config.env.kwargs)
     try:
-        return demos.load(config.demos.path, probe, config.demos.episodes)
+        data = demos.load(config.demos.path, probe, config.demos.episodes)
     finally:
         probe.close()
+    capacity = config.algorithm.kwargs.get("buffer_size", SB3_BUFFER_SIZE) * config.env.n_envs
+    if config.demos.prefill and len(data) > capacity:
+        raise DemoError(f"{len(data)} demonstration transitions exceed the replay buffer ({capacity}); raise "
+                        f"algorithm.kwargs.buffer_size or use fewer demos.episodes")  # fmt: skip
+    return data
+
+
+SB3_BUFFER_SIZE = 1_000_000  # the off-policy algorithms' default buffer_size
 
 
 def use_demos(config: TrainConfig, data, model, venv, run_dir: Path, progress_bar: bool) -> None:
@@ -216,7 +221,7 @@ def use_demos(config: TrainConfig, data, model, venv, run_dir: Path, progress_ba
             try:
                 record["dagger"] = demos.dagger(
                     model, env, data.observations, data.labels, d.dagger_rounds, d.dagger_episodes,
-                    d.dagger_epochs, d.bc_batch_size, d.bc_learning_rate, DAGGER_SEED + config.seed, venv,
+                    d.dagger_epochs, d.bc_batch_size, d.bc_learning_rate, demos.DAGGER_SEED + config.seed, venv,
                     progress=progress_bar,
                 )  # fmt: skip
             finally:
@@ -680,7 +685,9 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
             print("resuming from step 0: the run has no checkpoint yet, so it trains again from the start", flush=True)
             _rewind_monitors(run_dir, dict.fromkeys(monitor_positions(run_dir), 0))
             (run_dir / "eval" / "evaluations.npz").unlink(missing_ok=True)
+            (run_dir / "demos.json").unlink(missing_ok=True)
             resuming = False
+            demonstrations = None if config.demos is None else load_demos(config)  # used again from the start
         else:
             steps, unit, manifest = choose_checkpoint(run_dir, named, needed, resume_without)
             positions = unit / persistence.POSITIONS_FILE
@@ -707,7 +714,13 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
     if unit is None:
         model = build_model(config, venv, run_dir)
         if demonstrations is not None:
-            use_demos(config, demonstrations, model, venv, run_dir, progress_bar)
+            try:
+                use_demos(config, demonstrations, model, venv, run_dir, progress_bar)
+            except KeyboardInterrupt:  # before any checkpoint: a resume starts again from step 0, demos and all
+                _close(venv, eval_env)
+                print(f"\ninterrupted while using the demonstrations: nothing saved; python train.py --resume "
+                      f"{run_dir} starts the run again")  # fmt: skip
+                return run_dir, False
     else:
         model = load_for_training(config, unit, manifest, venv, run_dir)
         model.set_random_seed(seed)

@@ -4,6 +4,7 @@ behaviour cloning fits the labels, and train.py uses a dataset (pre-fill, clonin
 not fit before it makes a run folder."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -174,6 +175,25 @@ def test_a_dataset_of_another_env_is_refused_before_a_run_folder_exists(reach_de
     assert result.returncode == 2 and "no demonstration dataset" in result.stderr and not any(tmp_path.iterdir())
 
 
+def test_a_run_resumed_before_its_first_checkpoint_uses_its_demonstrations_again(reach_demos, tmp_path):
+    path, _ = reach_demos
+    args = ["reach_sac", "--run-dir", str(tmp_path), "--no-progress", "--no-eval", "--set", "total_timesteps=0",
+            "--set", "eval.episodes=1", "--set", f"demos={{path: {path}, prefill: false, bc_epochs: 3}}"]  # fmt: skip
+    assert main(args) == 0
+    (run,) = (tmp_path / "reach_sac").iterdir()
+    shutil.rmtree(run / "checkpoints")  # as if killed while cloning
+    (run / "demos.json").unlink()
+    assert main(["--resume", str(run), "--no-progress", "--no-eval"]) == 0
+    assert len(json.loads((run / "demos.json").read_text())["bc_losses"]) == 3
+
+
+def test_demonstrations_too_many_for_the_buffer_are_refused_before_a_run_folder(reach_demos, tmp_path):
+    path, _ = reach_demos
+    args = ["reach_sac", "--run-dir", str(tmp_path), "--no-progress", "--set", f"demos={{path: {path}}}",
+            "--set", "algorithm.kwargs.buffer_size=10"]  # fmt: skip
+    assert main(args) == 2 and not any(tmp_path.iterdir())
+
+
 def test_loading_checks_what_it_is_given(reach_demos, tmp_path):
     path, _ = reach_demos
     with pytest.raises(demos.DemoError, match="holds 4"):
@@ -232,6 +252,8 @@ def test_demos_must_fit_the_algorithm():
     her = {"name": "TQC", "her": {}, "kwargs": {"learning_starts": 250}}
     with pytest.raises(ConfigError, match="env.n_envs must be 1"):
         config_from_dict({"env": {"id": "MagBot/PickPlace-v0", "n_envs": 2}, "algorithm": her, "demos": {"path": "d"}})
+    with pytest.raises(ConfigError, match="would reach eval.py's"):
+        config_from_dict({"seed": 499_999, "demos": {"path": "d", "bc_epochs": 1, "dagger_rounds": 1}})
     with pytest.raises(ConfigError, match="PettingZoo"):
         config_from_dict({"env": {"id": "magbot_movers_v0"}, "demos": {"path": "d"}})
 
