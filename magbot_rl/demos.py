@@ -177,6 +177,18 @@ def _progress(total: int, shown: bool, what: str, unit: str = "episode"):
 
 
 # ---------------------------------------------------------------------------------------------- reading
+def _rows(batch, rows):
+    """Rows of an observation batch (an array, or a dict of arrays for goal-conditioned envs)."""
+    return {k: v[rows] for k, v in batch.items()} if isinstance(batch, dict) else batch[rows]
+
+
+def _stack(batches: list):
+    """Concatenate observation batches (arrays, or dicts of them)."""
+    if isinstance(batches[0], dict):
+        return {k: np.concatenate([b[k] for b in batches]) for k in batches[0]}
+    return np.concatenate(batches)
+
+
 def load(path: str | Path, env=None, episodes: int | None = None) -> Demos:
     """The transitions of a dataset written by :func:`record` (its first ``episodes`` episodes; None: all).
     With ``env`` (a Gymnasium env or vector env), DemoError unless the dataset was recorded on the same env id with
@@ -200,13 +212,6 @@ def load(path: str | Path, env=None, episodes: int | None = None) -> Demos:
     if any("expert_action" not in e.infos for e in chosen):
         raise DemoError(f"{str(path)!r} lacks the expert's labels (infos['expert_action']): record it with "
                         f"python -m magbot_rl.demos record")  # fmt: skip
-    cut = lambda tree, part: (  # noqa: E731  (observations[:-1] or [1:], dict or array)
-        {k: v[part] for k, v in tree.items()} if isinstance(tree, dict) else tree[part]
-    )
-    join = lambda trees: (  # noqa: E731
-        {k: np.concatenate([t[k] for t in trees]) for k in trees[0]} if isinstance(trees[0], dict)
-        else np.concatenate(trees)
-    )  # fmt: skip
     step_infos = [{k: v[1:] for k, v in e.infos.items()} for e in chosen]  # infos[0] is reset's
     info_keys = [k for k in chosen[0].infos if k in INFO_FLAGS or k.startswith("reward_")]
     infos = [
@@ -214,8 +219,8 @@ def load(path: str | Path, env=None, episodes: int | None = None) -> Demos:
         for i in step_infos for t in range(len(i["expert_action"]))
     ]  # fmt: skip
     return Demos(
-        observations=join([cut(e.observations, slice(None, -1)) for e in chosen]),
-        next_observations=join([cut(e.observations, slice(1, None)) for e in chosen]),
+        observations=_stack([_rows(e.observations, slice(None, -1)) for e in chosen]),
+        next_observations=_stack([_rows(e.observations, slice(1, None)) for e in chosen]),
         actions=np.concatenate([e.actions for e in chosen]).astype(np.float32),
         labels=np.concatenate([i["expert_action"] for i in step_infos]).astype(np.float32),
         rewards=np.concatenate([e.rewards for e in chosen]).astype(np.float64),
@@ -284,12 +289,11 @@ def prefill(model, demos: Demos) -> int:
                         f"{n_envs}); raise algorithm.kwargs.buffer_size or use fewer demos.episodes")  # fmt: skip
     actions = model.policy.scale_action(demos.actions)  # what SB3 stores: the action in [-1, 1]
     timeouts = demos.truncated & ~demos.terminated
-    take = lambda tree, rows: {k: v[rows] for k, v in tree.items()} if isinstance(tree, dict) else tree[rows]  # noqa: E731
     for start in range(0, usable, n_envs):
         rows = slice(start, start + n_envs)
         infos = [{**info, "TimeLimit.truncated": bool(timeout)}
                  for info, timeout in zip(demos.infos[rows], timeouts[rows], strict=True)]  # fmt: skip
-        buffer.add(take(demos.observations, rows), take(demos.next_observations, rows), actions[rows],
+        buffer.add(_rows(demos.observations, rows), _rows(demos.next_observations, rows), actions[rows],
                    demos.rewards[rows], (demos.terminated | demos.truncated)[rows], infos)  # fmt: skip
     return usable
 
@@ -326,10 +330,6 @@ def behaviour_clone(model, observations, labels: np.ndarray, epochs: int, batch_
     policy = model.policy
     actor = getattr(policy, "actor", None) or policy  # SAC, TD3, TQC: the actor; PPO: the whole policy
     targets = th.as_tensor(policy.scale_action(labels) if policy.squash_output else labels, device=policy.device)
-    tensor = lambda rows: (  # noqa: E731
-        {k: th.as_tensor(v[rows], device=policy.device) for k, v in observations.items()}
-        if isinstance(observations, dict) else th.as_tensor(observations[rows], device=policy.device)
-    )  # fmt: skip
     optimiser = th.optim.Adam(actor.parameters(), lr=learning_rate)
     generator = np.random.default_rng(model.seed)
     policy.set_training_mode(True)
@@ -339,7 +339,8 @@ def behaviour_clone(model, observations, labels: np.ndarray, epochs: int, batch_
         order, total = generator.permutation(len(labels)), 0.0
         for start in range(0, len(order), batch_size):
             rows = order[start : start + batch_size]
-            loss = th.nn.functional.mse_loss(policy._predict(tensor(rows), deterministic=True), targets[rows])
+            batch = policy.obs_to_tensor(_rows(observations, rows))[0]
+            loss = th.nn.functional.mse_loss(policy._predict(batch, deterministic=True), targets[rows])
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
@@ -352,13 +353,6 @@ def behaviour_clone(model, observations, labels: np.ndarray, epochs: int, batch_
     if hasattr(model, "actor_target"):  # TD3
         model.actor_target.load_state_dict(model.actor.state_dict())
     return losses
-
-
-def _stack(batches: list):
-    """Concatenate observation batches (arrays, or dicts of them)."""
-    if isinstance(batches[0], dict):
-        return {k: np.concatenate([b[k] for b in batches]) for k in batches[0]}
-    return np.concatenate(batches)
 
 
 def dagger(model, env, observations, labels: np.ndarray, rounds: int, episodes: int, epochs: int, batch_size: int,
