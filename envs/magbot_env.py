@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from magbot_rl.config import ENV_OPTIONS, check_env_options
+from magbot_rl.model.realism import Realism
 from magbot_rl.control.action_maps import make_action_map
 from magbot_rl.control.planner import MotionLimits
 from magbot_rl.rendering import SceneView
@@ -88,7 +89,9 @@ class MagBotEnv(gym.Env):
     control period. ``motion_limits`` (a mapping of :class:`~magbot_rl.control.planner.MotionLimits` fields) and
     ``yaw_torque_nm`` override the movers' limits, for studies of the hardware's limits. ``action_curve``
     ("linear" or "cubic", :data:`~magbot_rl.control.action_maps.ACTION_CURVES`) maps an action component ``a`` to a
-    move of ``a`` or ``a**3`` full steps."""
+    move of ``a`` or ``a**3`` full steps. ``realism`` ("ideal", "xplanar" or a mapping of
+    :class:`~magbot_rl.model.realism.Realism` fields) chooses which of the real system's imperfections the physics
+    models."""
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
 
@@ -103,6 +106,7 @@ class MagBotEnv(gym.Env):
         motion_limits: dict | None = None,
         yaw_torque_nm: float | None = None,
         action_curve: str = "linear",
+        realism: str | dict | None = None,
         **task_options,
     ) -> None:
         tasks = {t.name: t for t in TASKS}
@@ -110,7 +114,8 @@ class MagBotEnv(gym.Env):
             raise ValueError(f"unknown task {task!r}; allowed: {list(tasks)}")
         check_env_options(
             {"action_mode": action_mode, "action_curve": action_curve, "axes": axes, "render_mode": render_mode,
-             "width": width, "height": height, "motion_limits": motion_limits, "yaw_torque_nm": yaw_torque_nm}
+             "width": width, "height": height, "motion_limits": motion_limits, "yaw_torque_nm": yaw_torque_nm,
+             "realism": realism}
         )  # fmt: skip
         try:
             self.task = tasks[task](**task_options)
@@ -129,6 +134,8 @@ class MagBotEnv(gym.Env):
         scene = self.task.scene()
         if yaw_torque_nm is not None:
             scene = dataclasses.replace(scene, mover_yaw_torque_nm=float(yaw_torque_nm))
+        if realism is not None:
+            scene = dataclasses.replace(scene, realism=Realism.from_option(realism))
         self.sim = Simulation(scene, limits=MotionLimits.from_mapping(motion_limits))
         self.magbot = self.sim.magbots[0]
         self.action_space = self.action_map.space

@@ -81,6 +81,7 @@ ENV_OPTIONS: dict[str, tuple[type, ...]] = {
     "height": (int,),
     "motion_limits": (dict, type(None)),
     "yaw_torque_nm": (float, int, type(None)),
+    "realism": (str, dict, type(None)),
 }
 RENDER_MODES = ("human", "rgb_array")  # the env's metadata["render_modes"]
 
@@ -568,12 +569,14 @@ def check_env_options(options: dict) -> None:
     """Check the env's own options (keys of :data:`ENV_OPTIONS`; the task's are checked by the task): their types,
     ``action_mode``, ``action_curve`` and ``render_mode`` by name, ``axes`` a non-empty list of distinct pose
     fields, ``width`` and ``height`` 1 to the model's offscreen buffer (OFFSCREEN_SIZE_PX), ``motion_limits``
-    numbers for :meth:`MotionLimits.from_mapping` (and its range check), ``yaw_torque_nm`` positive. None means
+    numbers for :meth:`MotionLimits.from_mapping` (and its range check), ``yaw_torque_nm`` positive, ``realism``
+    what :meth:`~magbot_rl.model.realism.Realism.from_option` takes. None means
     the env's default. The env constructor and the config both call this. OptionError (a ValueError) naming the
     option, what was given and what is allowed; TypeError for an unknown option."""
     from magbot_rl.control.action_maps import ACTION_CURVES, ACTION_MODES
     from magbot_rl.control.planner import MotionLimits
     from magbot_rl.model.kinematics import POSE_FIELDS
+    from magbot_rl.model.realism import Realism
 
     unknown = sorted(set(options) - set(ENV_OPTIONS))
     if unknown:
@@ -609,6 +612,10 @@ def check_env_options(options: dict) -> None:
         MotionLimits.from_mapping(limits)  # its own range checks
     except ValueError as error:
         raise OptionError("motion_limits", str(error)) from None
+    try:
+        Realism.from_option(options.get("realism"))  # its own key and range checks
+    except (TypeError, ValueError) as error:
+        raise OptionError("realism", str(error)) from None
 
 
 def algorithm_class(name: str) -> type:

@@ -50,6 +50,7 @@ class CommandReport:
     rad; for mover commands the strain below), plus 1 where a requested mode switch was refused. ``refused``:
     nothing of the request could be taken: the target is the current set-point (the robot stops there).
     ``mode_refused``: an explicitly requested mode switch could not get through the top height this time.
+    ``reason``: where realism's rotation zones cut the command short, which mover would have turned where.
     ``strain_m``: for mover commands, how far the proposed movers are from the ones commanded (norm over the
     three movers of the planar error in m, plus 0.01 m per rad of yaw error); ``mover_strains_m`` the same per
     mover (its planar error plus 0.01 m per rad of its yaw error).
@@ -60,6 +61,7 @@ class CommandReport:
     mode_refused: bool = False
     strain_m: float = 0.0
     mover_strains_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    reason: str = ""  # why the command was cut short or refused beyond the safety projection (rotation zones)
 
 
 class Mover:
@@ -71,16 +73,18 @@ class Mover:
         self.name = f"mover{index}"
 
     def pose(self) -> np.ndarray:
-        """Measured pose ``(6,)``: x, y, z (m), alpha, beta, gamma (rad, gamma multi-turn)."""
-        return self._sim.data.qpos[self._sim._index.mover_qpos[self.index]].copy()
+        """Measured pose ``(6,)``: x, y, z (m), alpha, beta, gamma (rad, gamma multi-turn); with realism's noise."""
+        return self._sim.data.qpos[self._sim._index.mover_qpos[self.index]] + self._sim._realism.pose_noise[self.index]
 
     def velocity(self) -> np.ndarray:
         """Velocity ``(6,)`` in m/s and rad/s, axes as :meth:`pose`."""
         return self._sim.data.qvel[self._sim._index.mover_dof[self.index]].copy()
 
     def wrench(self) -> np.ndarray:
-        """Force (N) and torque (N m) ``(6,)`` its low-level control applies, levitation included."""
-        return self._sim.data.qfrc_actuator[self._sim._index.mover_dof[self.index]].copy()
+        """Force (N) and torque (N m) ``(6,)`` its low-level control applies, levitation included; with realism's
+        noise and drift."""
+        sim = self._sim
+        return sim.data.qfrc_actuator[sim._index.mover_dof[self.index]] + sim._realism.wrench_noise[self.index]
 
     def setpoint(self) -> np.ndarray:
         """Current (x, y, gamma) set-point ``(3,)``."""
@@ -96,10 +100,13 @@ class Mover:
             )
         target = require_finite(target, "target", MOVER_FIELDS).reshape(3)
         sim, channels = self._sim, self._sim._mover_channels
-        accepted, refused = sim._shortened(0, channels.q[self.index], target)
+        start = channels.q[self.index]
+        accepted, refused = sim._shortened(0, start, target)
+        accepted, reason = sim._within_rotation_zones(start, accepted, lambda path: path[:, None, :])
+        refused = refused or bool(reason and np.array_equal(accepted, start) and np.any(target != accepted))
         channels.target[self.index] = accepted
         sim._unchecked_movers[self.index] = False
-        return CommandReport(float(np.linalg.norm(target - accepted)), refused)
+        return CommandReport(float(np.linalg.norm(target - accepted)), refused, reason=reason)
 
     def command_unsafe(self, target: np.ndarray) -> None:
         """Raw (x, y, gamma) target ``(3,)``, motion-limited but checked for nothing: it may leave the tiles, and
@@ -195,6 +202,8 @@ class MagBot:
         request[6] = min(max(request[6], 0.0), GEOMETRY.finger_opening_max_m)
         target = to_linkage_coordinates(request, mode, sim.scene.z_m)
         accepted, refused = sim._shortened(1, channel.q[0], target)
+        accepted, reason = sim._within_rotation_zones(channel.q[0], accepted, movers_from_linkage_coordinates)
+        refused = refused or bool(reason and np.array_equal(accepted, channel.q[0]) and np.any(target != accepted))
         self._set_target(accepted)
         accepted_mode = bool(accepted[2] < 0.0 or (accepted[2] == 0.0 and mode))
         # A refused request falls back to the mode the target is in; without a request a switch under way goes on
@@ -202,7 +211,7 @@ class MagBot:
         mode_refused = requested and accepted_mode != mode
         self._mode = accepted_mode if requested else mode
         projection = float(np.linalg.norm(pose - self._target_pose)) + float(mode_refused)
-        return CommandReport(projection, refused, mode_refused)
+        return CommandReport(projection, refused, mode_refused, reason=reason)
 
     def command_movers(self, targets: np.ndarray) -> CommandReport:
         """Send its three movers towards (x, y, gamma) targets ``(3, 3)``, projected jointly onto the linkage.
@@ -224,7 +233,8 @@ class MagBot:
         strain = _strain_m(targets, commanded)
         delta = targets - commanded
         per_mover = np.linalg.norm(delta[:, :2], axis=1) + _YAW_WEIGHT_M_PER_RAD * np.abs(delta[:, 2])
-        return CommandReport(strain, report.refused, report.mode_refused, strain, tuple(per_mover.tolist()))
+        per_mover = tuple(per_mover.tolist())
+        return CommandReport(strain, report.refused, report.mode_refused, strain, per_mover, report.reason)
 
     def command_movers_unsafe(self, targets: np.ndarray) -> None:
         """Raw targets ``(3, 3)`` for its movers, not projected: they may pull the linkage apart (see
@@ -288,15 +298,18 @@ class MagBot:
     # ------------------------------------------------------------------ measurements
     def mover_poses(self) -> np.ndarray:
         """Measured poses of its movers ``(3, 6)`` (see :meth:`Mover.pose`)."""
-        return self._sim.data.qpos[self._sim._index.mover_qpos[self._rows]].copy()
+        sim = self._sim
+        return sim.data.qpos[sim._index.mover_qpos[self._rows]] + sim._realism.pose_noise[self._rows]
 
     def mover_velocities(self) -> np.ndarray:
         """Velocities of its movers ``(3, 6)``."""
         return self._sim.data.qvel[self._sim._index.mover_dof[self._rows]].copy()
 
     def mover_wrenches(self) -> np.ndarray:
-        """Forces (N) and torques (N m) on its movers ``(3, 6)``: their own weight and their share of the MagBot."""
-        return self._sim.data.qfrc_actuator[self._sim._index.mover_dof[self._rows]].copy()
+        """Forces (N) and torques (N m) on its movers ``(3, 6)``: their own weight and their share of the MagBot;
+        with realism's noise and drift."""
+        sim = self._sim
+        return sim.data.qfrc_actuator[sim._index.mover_dof[self._rows]] + sim._realism.wrench_noise[self._rows]
 
     def strain_m(self) -> float:
         """How far its measured movers are from where the linkage puts them for the measured gripper pose (norm

@@ -167,7 +167,7 @@ def test_pickplace_offset_range_keeps_the_drawn_goal_on_the_pedestal_range():
 
 # ---------------------------------------------------------------------- env options
 DEFAULTS = {"action_mode": "gripper", "axes": None, "render_mode": None, "width": 480, "height": 360,
-            "motion_limits": None, "yaw_torque_nm": None, "action_curve": "linear"}  # fmt: skip
+            "motion_limits": None, "yaw_torque_nm": None, "action_curve": "linear", "realism": None}  # fmt: skip
 
 
 def test_env_option_table_matches_the_env_constructor():

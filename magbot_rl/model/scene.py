@@ -8,6 +8,7 @@ the compiled model: ``tile{i}_{j}/``, ``mover{k}/`` (MagBot b owns movers 3b..3b
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,6 +28,7 @@ from magbot_rl.model.kinematics import (
     require_parameters,
 )
 from magbot_rl.model.layout import TileLayout, squares_overlap
+from magbot_rl.model.realism import PARAMETER_SETS, PLANAR_RESET_TIME_S, Realism
 
 ASSETS = Path(__file__).parent.parent / "assets"
 PHYSICS_TIMESTEP_S = 0.001  # the XPlanar control cycle
@@ -162,8 +164,12 @@ class SceneConfig:
     # Yaw torque limit of every mover (N m). An assumption: the paper names the real mover's yaw torque as the
     # bottleneck of beta and the fingers but gives no figure; 5 N m is what the model's yaw servo is built with.
     mover_yaw_torque_nm: float = 5.0
+    # Which of the real system's imperfections the physics models (magbot_rl.model.realism); ideal by default.
+    realism: Realism = field(default_factory=Realism)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.realism, Realism):
+            raise ValueError(f"realism must be a Realism (see Realism.from_option), got {self.realism!r}")
         if not (np.isfinite(self.mover_yaw_torque_nm) and self.mover_yaw_torque_nm > 0):
             raise ValueError(f"mover_yaw_torque_nm must be a positive finite number, got {self.mover_yaw_torque_nm}")
         require_parameters(self.z_m)
@@ -357,6 +363,8 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
                 solimp=[0.99, 0.999, 0.001, 0.5, 2.0],
             )
 
+    _add_realism(spec, config)
+
     cube_spec = mujoco.MjSpec.from_file(str(ASSETS / "cube.xml"))
     for c, cube in enumerate(config.cubes):
         frame = spec.worldbody.add_frame(pos=list(cube.position_m), quat=list(cube.quat))
@@ -390,6 +398,60 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
                 pad = (body, f"magbot{b}/pad_{side}")
                 _add_contact_sensor(spec, grasp_sensor(b, side, c), pad, (body, f"cube{c}/cube"))
     return spec
+
+
+def integral_actuator(mover: int, axis: str) -> str:
+    """Name of the actuator that adds the integral term to a mover axis (realism ``low_level_pid``)."""
+    return f"mover{mover}/integral_{axis}"
+
+
+def _add_realism(spec: mujoco.MjSpec, config: SceneConfig) -> None:
+    """The parts of ``config.realism`` that change the model (the rest act per control period, in the simulation).
+
+    An integral term is a ``mujoco.pid`` actuator plugin with ki = 1 whose gear g scales both the error it integrates
+    and the force it applies, so its gain is g**2 and can change at run time (the simulation fills its control with
+    g times the set-point). A joint's total actuator force keeps its actuator's force range."""
+    realism = config.realism
+    if realism.low_level_pid:
+        spec.activate_plugin("mujoco.pid")
+        tilt_kp, tilt_ki, tilt_kd = PARAMETER_SETS[realism.parameter_sets[0]].gains(realism.kp_unit_nm_per_rad)
+        for k in range(config.n_movers):
+            for axis in MOVER_JOINTS:
+                actuator = spec.actuator(f"mover{k}/{axis}")
+                if axis in ("alpha", "beta"):
+                    actuator.gainprm[0], actuator.biasprm[1], actuator.biasprm[2] = tilt_kp, -tilt_kp, -tilt_kd
+                    gain = tilt_ki
+                else:
+                    gain = actuator.gainprm[0] / PLANAR_RESET_TIME_S
+                limit = float(actuator.forcerange[1])
+                joint = spec.joint(f"mover{k}/{axis}")
+                joint.actfrclimited, joint.actfrcrange = mujoco.mjtLimited.mjLIMITED_TRUE, [-limit, limit]
+                name = integral_actuator(k, axis)
+                plugin = spec.add_plugin(name=name, plugin_name="mujoco.pid", active=True)
+                # imax is a force at gain 1: the integral stops growing where its force would pass the axis limit.
+                plugin.config = {"ki": "1", "imax": repr(limit / math.sqrt(gain))}
+                integral = spec.add_actuator(name=name, target=f"mover{k}/{axis}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+                integral.plugin, integral.actdim = plugin, 1
+                integral.gear = [math.sqrt(gain), 0, 0, 0, 0, 0]
+    if realism.yaw_torque_by_angle:
+        for k in range(config.n_movers):
+            joint = spec.joint(f"mover{k}/gamma")
+            joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            joint.actfrcrange = [-realism.yaw_torque_nm, realism.yaw_torque_nm]  # the simulation updates it
+    for b in range(len(config.magbots)):
+        if realism.play:
+            plays = {"gear_train1": realism.gear_play_rad, "gear_train2": realism.gear_play_rad,
+                     "lead_screw": realism.finger_play_m * abs(GEOMETRY.s3_rad_per_m)}  # fmt: skip
+            for name, play in plays.items():
+                spec.delete(spec.equality(f"magbot{b}/{name}"))
+                tendon = spec.tendon(f"magbot{b}/{name}")  # a dead band of +-play instead of a rigid coupling
+                tendon.limited, tendon.range = mujoco.mjtLimited.mjLIMITED_TRUE, [-play, play]
+                tendon.solref_limit, tendon.solimp_limit = [0.002, 1.0], [0.99, 0.999, 0.001, 0.5, 2.0]
+        if realism.friction:
+            spec.joint(f"magbot{b}/alpha").frictionloss = realism.alpha_friction_nm
+            spec.joint(f"magbot{b}/beta").frictionloss = realism.beta_friction_nm
+            for side in ("left", "right"):
+                spec.joint(f"magbot{b}/finger_{side}").frictionloss = realism.finger_friction_n
 
 
 def build_model(config: SceneConfig) -> mujoco.MjModel:

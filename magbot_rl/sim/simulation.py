@@ -30,6 +30,7 @@ from magbot_rl.model.kinematics import (
     require_finite,
     sample_reachable_poses,
 )
+from magbot_rl.model.realism import first_zone_violation
 from magbot_rl.model.scene import (
     CUBE_HALF_SIZE_M,
     MOVER_JOINTS,
@@ -43,6 +44,7 @@ from magbot_rl.model.scene import (
 )
 from magbot_rl.robot import MagBot, Mover
 from magbot_rl.sim.collisions import NO_COLLISIONS, Collisions, ContactClassifier
+from magbot_rl.sim.realism import RealismState
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 TRACKING_MARGIN_M = 0.002  # commanded movers keep this far inside the tiles: room for their tracking error
@@ -50,6 +52,7 @@ _UNBOUNDED = np.full(3, np.inf)
 # The planned 1 ms set-points must keep this share of the workspace margin (the rest absorbs the small detours
 # the planner takes where a target changes direction).
 _PLAN_MARGIN_SHARE = 0.5
+ZONE_SAMPLES = 65  # points along a command's straight path at which realism's rotation zones are checked
 # What :meth:`Simulation.warnings` counts: MuJoCo's warnings by name, then the control periods that ended in a
 # non-finite state (NaN or inf in qpos, qvel or qacc; MuJoCo checks at each step's start, so a state gone bad in
 # a period's last step shows here first).
@@ -162,6 +165,7 @@ class Simulation:
             Mover(self, k, k // 3 if k < 3 * n_magbots else None) for k in range(self.scene.n_movers)
         )
         self.rng = np.random.default_rng(seed)
+        self._realism = RealismState(self.model, self.scene, seed)
         self._warning_counts = np.zeros(len(WARNING_NAMES), dtype=np.int64)
         self._attach()
         self._cube_xyz = np.add.outer(np.array(self._index.cube_qpos, dtype=int), np.arange(3)).reshape(-1, 3)
@@ -218,6 +222,7 @@ class Simulation:
             raise
         self.rng = rng
         modes = [m.single_track for m in self.scene.magbots]
+        self._realism.reset(self.model, seed)
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = qpos
         self._warning_counts[:] = 0
@@ -296,11 +301,13 @@ class Simulation:
         return poses, movers, qpos
 
     def _hold_controls(self) -> None:
-        act = self._index.mover_actuator
-        for ctrl in (self.data.ctrl, *self._ctrl[0]):
-            ctrl[act[:, [0, 1, 5]]] = self._mover_q
-            ctrl[act[:, 2]] = self.scene.z_m  # flight altitude and level movers never change
-            ctrl[act[:, 3]] = ctrl[act[:, 4]] = 0.0
+        act, controls = self._index.mover_actuator, self._ctrl[0]
+        controls[:, act[:, [0, 1, 5]]] = self._mover_q
+        controls[:, act[:, 2]] = self.scene.z_m  # flight altitude and level movers never change
+        controls[:, act[:, 3]] = controls[:, act[:, 4]] = 0.0
+        held = np.broadcast_to(self._mover_q, (self.steps_per_period, *self._mover_q.shape))
+        self._realism.fill_integral_controls(self.model, controls, held, self.scene.z_m)
+        self.data.ctrl[:] = controls[0]
 
     def _period_checks(self, kind: int, start: np.ndarray, start_movers: np.ndarray, constants: np.ndarray) -> tuple:
         """The checks for a planned period from ``start`` (channel coordinates, movers ``(M, 3)``): the plan's,
@@ -322,6 +329,27 @@ class Simulation:
             half = MOVER.mover_size_m / 2
         fraction = segment_fraction(kind, start, end, *arguments, half, extent, holes, obstacles, CORNER_STEP_M)
         return start + fraction * (end - start), fraction == 0.0 and bool(np.any(end != start))
+
+    def _within_rotation_zones(self, start: np.ndarray, end: np.ndarray, to_movers) -> tuple[np.ndarray, str]:
+        """``end`` (channel coordinates) cut back along the straight path from ``start`` to the last of
+        :data:`ZONE_SAMPLES` points before a mover would turn outside realism's rotation zones, and why ("" when
+        nothing was cut; always so without rotation zones). ``to_movers`` maps path points ``(S, D)`` to movers
+        ``(S, M, 3)``."""
+        realism = self.scene.realism
+        if not realism.rotation_zones or np.array_equal(start, end):
+            return end, ""
+        path = start + np.linspace(0.0, 1.0, ZONE_SAMPLES)[:, None] * (end - start)
+        movers = to_movers(path)
+        sample, mover = first_zone_violation(realism, self.scene.layout.tile_size_m, movers, movers[0])
+        if sample < 0:
+            return end, ""
+        x, y, yaw = movers[sample, mover].tolist()
+        reason = (
+            f"mover {mover} would turn to {np.degrees(yaw):.1f} deg at ({x:.3f}, {y:.3f}) m, outside the rotation "
+            f"zones (within {realism.zone_radius_m} m of {list(realism.zone_centres_m)} m on each tile), where its "
+            f"yaw must stay within {np.degrees(realism.free_yaw_rad):.0f} deg of a multiple of 90 deg"
+        )
+        return path[sample - 1].copy(), reason
 
     # ------------------------------------------------------------------ stepping
     def _plan(self) -> np.ndarray:
@@ -386,9 +414,12 @@ class Simulation:
 
     def _fill_controls(self, plan: np.ndarray) -> None:
         velocity = (plan[1:] - plan[:-1]) * (1.0 / self.model.opt.timestep)  # (steps, n_movers, 3)
-        self._ctrl[0][:, self._index.planar_yaw_actuators] = (
+        controls = self._ctrl[0]
+        controls[:, self._index.planar_yaw_actuators] = (
             plan[1:] + self._index.planar_yaw_feedforward_s * velocity
         ).reshape(self.steps_per_period, -1)
+        self._realism.fill_integral_controls(self.model, controls, plan[1:], self.scene.z_m)
+        self._realism.delay(controls)
 
     def step(self, n_periods: int = 1) -> Collisions:
         """Advance ``n_periods`` control periods; returns (and keeps in :attr:`last_collisions`) what collided.
@@ -411,7 +442,10 @@ class Simulation:
     # GIL), finish_period (Python: warnings, collisions). step() is exactly these three in a row.
     def begin_period(self) -> None:
         """Plan the next period's set-points and controls and record the state it starts from."""
-        self._fill_controls(self._plan())
+        plan = self._plan()
+        if self._realism.active:
+            self._realism.begin_period(self.model, self.data, self._mover_modes())
+        self._fill_controls(plan)
         self._collect_warnings()  # from calls between periods (mj_forward): the rollout clears data.warning
         mujoco.mj_getState(self.model, self.data, self._state, _STATE_SPEC)
 
@@ -437,8 +471,16 @@ class Simulation:
         self._settle(found)
         return found
 
+    def _mover_modes(self) -> np.ndarray:
+        """Whether each mover's MagBot is in single-track mode ``(n_movers,)`` (free movers: False)."""
+        modes = np.zeros(self.scene.n_movers, dtype=bool)
+        for magbot in self.magbots:
+            modes[magbot._rows] = magbot.single_track()
+        return modes
+
     def _end_period(self) -> Collisions:
         self._collect_warnings()
+        self._realism.end_period(self.data, self.control_period_s)
         qpos, qvel, qacc = self._state_views
         if not (np.isfinite(qpos).all() and np.isfinite(qvel).all() and np.isfinite(qacc).all()):
             self._warning_counts[-1] += 1  # "non_finite_state"

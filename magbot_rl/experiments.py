@@ -1,0 +1,382 @@
+"""The paper's experiments in simulation, for the ideal model and the XPlanar realism mode side by side.
+
+``python -m magbot_rl.experiments NAME [--quick] [--out DIR]`` runs one (``accuracy``, ``oscillation``,
+``payload``, ``pick_place``) and writes ``NAME.json`` and ``NAME.png`` under ``docs/experiments/`` (``--quick``:
+a short variant, the one the tests run, written as ``NAME_quick.*``). The paper's figures come from SPEC section 6.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from magbot_rl.model.kinematics import check_workspace, describe_limits, inverse_kinematics
+from magbot_rl.model.realism import Realism
+from magbot_rl.model.scene import CubeConfig, MagBotConfig, SceneConfig
+from magbot_rl.sim.simulation import Simulation
+
+OUT_DIR = Path(__file__).resolve().parent.parent / "docs" / "experiments"
+AXES = ("x", "y", "z", "alpha", "beta", "gamma", "fingers")
+_POSE_INDEX = dict(zip(AXES, range(7)))
+_ANGULAR = {"alpha", "beta", "gamma"}
+# The paper's Table II: mean absolute error and its standard deviation, mm or deg, per mode (None: not measured).
+PAPER_ACCURACY = {
+    "default": {"x": (0.427, 0.379), "y": (0.792, 0.568), "z": (0.441, 0.322), "alpha": (2.141, 1.625),
+                "beta": (14.905, 7.89), "gamma": (0.084, 0.064), "fingers": (0.544, 0.508)},
+    "single_track": {"x": (0.46, 0.409), "y": (1.266, 0.931), "z": (0.357, 0.338), "alpha": None, "beta": None,
+                     "gamma": (0.09, 0.068), "fingers": (0.975, 1.173)},
+}  # fmt: skip
+PAPER_TRAJECTORIES_MM = {"default": {"circle": 1.069, "helix": 2.621}, "single_track": {"circle": 1.631, "helix": 4.569}}
+# The paper's sweep ranges (m, rad, m of opening).
+SWEEPS = {"x": (0.335, 0.625), "y": (0.248, 0.641), "z": (0.36173, 0.41437), "alpha": (math.radians(-40), 0.0),
+          "beta": (math.radians(-30), math.radians(30)), "gamma": (math.radians(-10), math.radians(10)),
+          "fingers": (0.0, 0.010)}  # fmt: skip
+# Where the other axes rest during a sweep: the paper's payload pose raised to mid-height, fingers half open (the
+# paper does not give its sweeps' rest pose: an assumption).
+REST_POSE = (0.48, 0.36, 0.39, 0.0, 0.0, 0.0, 0.005)
+PAYLOAD_POSE = (0.480, 0.360, 0.36173, 0.0, 0.0, 0.0)  # the paper's, gripper pointing up
+MODES = {"default": False, "single_track": True}
+
+
+def _realisms(quick: bool) -> dict[str, Realism]:
+    del quick
+    return {"ideal": Realism(), "xplanar": Realism.xplanar()}
+
+
+def _scene(pose: tuple, single_track: bool, realism: Realism, **fields) -> SceneConfig:
+    return SceneConfig(magbots=(MagBotConfig(tuple(pose), single_track),), realism=realism, **fields)
+
+
+def _zones_at(pose: np.ndarray, single_track: bool, realism: Realism, radius_m: float) -> Realism:
+    """``realism`` with its rotation zones where the movers of ``pose`` stand (tile-relative): the paper ran the
+    sweeps that turn movers where its tiles allowed full turns."""
+    if not realism.rotation_zones:
+        return realism
+    movers = inverse_kinematics(np.asarray(pose, dtype=float), 0.001, single_track)
+    centres = tuple(tuple(float(v) for v in np.mod(m[:2], 0.24)) for m in movers)
+    return Realism.from_option({**_fields(realism), "zone_centres_m": centres, "zone_radius_m": radius_m})
+
+
+def _fields(realism: Realism) -> dict:
+    return {name: getattr(realism, name) for name in realism.__dataclass_fields__}
+
+
+def _error(measured: np.ndarray, commanded: np.ndarray, axis: str) -> float:
+    """Signed error of one axis in mm or deg."""
+    i = _POSE_INDEX[axis]
+    difference = measured[i] - commanded[i]
+    return math.degrees(difference) if axis in _ANGULAR else 1000.0 * difference
+
+
+def _sweep_points(axis: str, mode: bool, points: int) -> np.ndarray:
+    """Set points ``(points, 7)`` of one axis's sweep, every one checked against the workspace and the layout."""
+    low, high = SWEEPS[axis]
+    poses = np.tile(np.array(REST_POSE), (points, 1))
+    poses[:, _POSE_INDEX[axis]] = np.linspace(low, high, points)
+    if axis == "alpha":  # pointing down at -40 deg the rest height would put the platform above its top
+        poses[:, 2] = 0.375
+    scene = SceneConfig()
+    flags = check_workspace(poses, mode, scene.layout, scene.z_m, mover_size_m=0.155 + 0.004)
+    bad = np.flatnonzero(flags)
+    if len(bad):  # the paper's lab grid has its own origin: keep the sweep inside ours, and say so in the JSON
+        keep = np.flatnonzero(flags == 0)
+        if len(keep) < 2:
+            raise ValueError(f"the {axis} sweep has no reachable points: {describe_limits(int(flags[bad[0]]))}")
+        poses[:, _POSE_INDEX[axis]] = np.linspace(poses[keep[0], _POSE_INDEX[axis]], poses[keep[-1], _POSE_INDEX[axis]], points)
+    return poses
+
+
+def _statistics(errors: list[float]) -> dict:
+    values = np.abs(np.asarray(errors, dtype=float))
+    return {"mean_abs": float(values.mean()), "std_abs": float(values.std()), "max_abs": float(values.max())}
+
+
+def _track(sim: Simulation, targets: Callable[[float], np.ndarray], duration_s: float, every: int = 1):
+    """Stream ``targets(t)`` (7,) to MagBot 0 once per control period for ``duration_s``; the commanded and measured
+    poses ``(periods, 7)`` each, read after each period."""
+    magbot, commanded, measured = sim.magbots[0], [], []
+    for period in range(int(round(duration_s / sim.control_period_s))):
+        target = targets(period * sim.control_period_s)
+        magbot.command_gripper(target)
+        sim.step()
+        if period % every == 0:
+            commanded.append(target)
+            measured.append(magbot.gripper_pose())
+    return np.array(commanded), np.array(measured)
+
+
+def _quasi_static(axis: str, mode: bool, realism: Realism, points: int, hold_s: float) -> dict:
+    poses = _sweep_points(axis, mode, points)
+    realism = _zones_at(poses[0], mode, realism, 0.06)
+    sim = Simulation(_scene(poses[0], mode, realism), seed=0)
+    errors = []
+    for pose in poses:
+        commanded, measured = _track(sim, lambda t, p=pose: p, hold_s)
+        errors.append(_error(measured[-5:].mean(axis=0), pose, axis))  # the last 0.2 s of the hold
+    return {**_statistics(errors), "range": [float(poses[0, _POSE_INDEX[axis]]), float(poses[-1, _POSE_INDEX[axis]])],
+            "warnings": sim.warnings()}  # fmt: skip
+
+
+def _continuous(axis: str, mode: bool, realism: Realism, duration_s: float) -> dict:
+    poses = _sweep_points(axis, mode, 9)
+    low, high = poses[0], poses[-1]
+    realism = _zones_at(low, mode, realism, 0.06)
+    sim = Simulation(_scene(low, mode, realism), seed=0)
+
+    def target(t: float) -> np.ndarray:
+        return low + (high - low) * 0.5 * (1.0 - math.cos(2.0 * math.pi * t / duration_s))
+
+    commanded, measured = _track(sim, target, duration_s)
+    errors = [_error(m, c, axis) for m, c in zip(measured, commanded)]
+    return {**_statistics(errors), "warnings": sim.warnings()}
+
+
+def _trajectory(name: str, mode: bool, realism: Realism, quick: bool) -> dict:
+    """The paper's two simultaneous-motion paths (its Fig. 7; sizes and speeds are assumptions, the paper gives
+    none): an xy circle (r 50 mm, 10 s a turn) with a z sine (10 mm, 5 s), and a helix whose radius grows from 10
+    to 70 mm over four 2.5 s turns while z rises 30 mm. Error: the 3-D position error (mm) at every period."""
+    x0, y0, z0 = 0.48, 0.36, 0.38
+    rest = np.array([x0, y0, z0, 0.0, 0.0, 0.0, 0.005])
+    duration = {"circle": 10.0, "helix": 10.0}[name] * (0.4 if quick else 1.0)
+
+    def target(t: float) -> np.ndarray:
+        pose = rest.copy()
+        if name == "circle":
+            angle, radius = 2 * math.pi * t / 10.0, 0.05
+            pose[2] = z0 + 0.01 * math.sin(2 * math.pi * t / 5.0)
+        else:
+            angle, radius = 2 * math.pi * t / 2.5, 0.01 + 0.06 * t / 10.0
+            pose[2] = z0 - 0.015 + 0.03 * t / 10.0
+        pose[0], pose[1] = x0 + radius * math.cos(angle), y0 + radius * math.sin(angle)
+        return pose
+
+    sim = Simulation(_scene(target(0.0), mode, realism), seed=0)
+    commanded, measured = _track(sim, target, duration)
+    errors = 1000.0 * np.linalg.norm(measured[:, :3] - commanded[:, :3], axis=1)
+    return {**_statistics(errors.tolist()), "warnings": sim.warnings()}
+
+
+def accuracy(quick: bool = False) -> dict:
+    """The paper's Table II protocol: each axis swept min to max alone, quasi-static (9 set points held 2 s) and
+    continuous (a cosine min -> max -> min over 40 s), in both modes, and the two simultaneous-motion paths."""
+    points, hold_s, duration_s = (3, 0.6, 4.0) if quick else (9, 2.0, 40.0)
+    axes = ("x", "beta") if quick else AXES
+    result = {"protocol": {"points": points, "hold_s": hold_s, "continuous_s": duration_s, "rest_pose": REST_POSE},
+              "paper": PAPER_ACCURACY, "paper_trajectories_mm": PAPER_TRAJECTORIES_MM, "runs": {}}  # fmt: skip
+    for realism_name, realism in _realisms(quick).items():
+        for mode_name, mode in MODES.items():
+            rows = {}
+            for axis in axes:
+                rows[axis] = {"quasi_static": _quasi_static(axis, mode, realism, points, hold_s),
+                              "continuous": _continuous(axis, mode, realism, duration_s)}  # fmt: skip
+                _progress(f"accuracy {realism_name} {mode_name} {axis}", rows[axis])
+            for name in ("circle",) if quick else ("circle", "helix"):
+                rows[name] = _trajectory(name, mode, realism, quick)
+                _progress(f"accuracy {realism_name} {mode_name} {name}", rows[name])
+            result["runs"][f"{realism_name}/{mode_name}"] = rows
+    return result
+
+
+def _progress(label: str, row: dict) -> None:
+    print(f"  {label}: {json.dumps(row, default=float)[:160]}", file=sys.stderr, flush=True)
+
+
+def oscillation(quick: bool = False) -> dict:
+    """Single-track mode held still after a 1 mm sideways step, with the tilt axes on parameter set 0 and on set 1
+    (the paper's Fig. 8): the gripper's y and mover 1's alpha torque over time, their amplitude and frequency."""
+    duration_s = 3.0 if quick else 10.0
+    result = {"duration_s": duration_s, "runs": {}}
+    pose = np.array([*PAYLOAD_POSE, 0.005])
+    # Single-track with set 0 and with set 1, and default mode with set 0, which the third mover keeps steady.
+    for key, single_track, parameter_set in (("set0", True, 0), ("set1", True, 1), ("default_mode_set0", False, 0)):
+        realism = Realism(low_level_pid=True, parameter_sets=(0, parameter_set))
+        sim = Simulation(_scene(pose, single_track, realism), control_period_s=0.002, seed=0)
+        magbot, times, y, torque = sim.magbots[0], [], [], []
+        stepped = pose.copy()
+        stepped[1] += 0.001
+        for period in range(int(round(duration_s / sim.control_period_s))):
+            magbot.command_gripper(stepped if period * sim.control_period_s >= 0.5 else pose)
+            sim.step()
+            times.append(sim.time_s)
+            y.append(magbot.gripper_pose()[1])
+            torque.append(float(magbot.mover_wrenches()[0, 3]))
+        y_mm, torque_nm = 1000.0 * (np.array(y) - stepped[1]), np.array(torque)
+        tail = np.array(times) >= duration_s / 2
+        result["runs"][key] = {
+            "y_amplitude_mm": float(np.ptp(y_mm[tail]) / 2),
+            "torque_amplitude_nm": float(np.ptp(torque_nm[tail]) / 2),
+            "frequency_hz": _dominant_frequency(y_mm[tail], sim.control_period_s),
+            "time_s": times, "y_mm": y_mm.tolist(), "alpha_torque_nm": torque_nm.tolist(), "warnings": sim.warnings(),
+        }  # fmt: skip
+        _progress(f"oscillation {key}", {k: v for k, v in result["runs"][key].items() if not isinstance(v, list)})
+    return result
+
+
+def _dominant_frequency(signal: np.ndarray, step_s: float) -> float:
+    spectrum = np.abs(np.fft.rfft(signal - signal.mean()))
+    frequencies = np.fft.rfftfreq(len(signal), step_s)
+    return float(frequencies[1:][np.argmax(spectrum[1:])])
+
+
+def _held_wrenches(pose: np.ndarray, mode: bool, payload_kg: float, realism: Realism, seconds: float) -> np.ndarray:
+    """Mean mover wrenches ``(3, 6)`` over the last half of ``seconds`` held still with a payload in the gripper."""
+    cube = CubeConfig(position_m=(0.1, 0.1, 0.008), mass_kg=max(payload_kg, 1e-6))  # "0 g": a weightless cube
+    sim = Simulation(_scene(pose, mode, realism, cubes=(cube,)), seed=0)
+    sim.grip_cube()
+    wrenches = []
+    for period in range(int(round(seconds / sim.control_period_s))):
+        sim.magbots[0].command_gripper(pose)
+        sim.step()
+        if period * sim.control_period_s >= seconds / 2:
+            wrenches.append(sim.magbots[0].mover_wrenches())
+    return np.mean(wrenches, axis=0)
+
+
+def _pca_projection(features: np.ndarray) -> np.ndarray:
+    """1-D PCA scores of ``features`` ``(n, 6)``, signed so that the last row scores above the first."""
+    centred = features - features.mean(axis=0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    scores = centred @ vt[0]
+    return scores if scores[-1] >= scores[0] else -scores
+
+
+def payload(quick: bool = False) -> dict:
+    """0-70 g held still at the paper's pose in both modes: PCA of the mean mover wrenches as the paper does it
+    (default: mover 1 minus mover 2; single-track: the mean of the three), and our pose-independent estimate, the
+    payload's weight from the movers' total lift, at several poses."""
+    payloads_g = [0, 30, 70] if quick else list(range(0, 80, 10))
+    seconds = 1.0 if quick else 2.0
+    closed = 0.012  # the fingers commanded 4 mm inside the 16 mm cube: the pads' springs squeeze it
+    result = {"payloads_g": payloads_g, "runs": {}}
+    poses = {"paper": (*PAYLOAD_POSE, closed), "off_centre": (0.40, 0.42, 0.375, 0.0, 0.0, 0.3, closed),
+             "tilted": (0.55, 0.33, 0.37, -0.3, 0.0, 0.0, closed)}  # fmt: skip
+    for realism_name, realism in _realisms(quick).items():
+        for mode_name, mode in MODES.items():
+            held = {name: np.array([_held_wrenches(np.array(p), mode, g / 1000.0, realism, seconds) for g in payloads_g])
+                    for name, p in (poses if not quick else {"paper": poses["paper"]}).items()}  # fmt: skip
+            paper = held["paper"]
+            features = paper[:, 0] - paper[:, 1] if not mode else paper.mean(axis=1)
+            scores = _pca_projection(features)
+            empty = held["paper"][0, :, 2].sum()  # total lift with the empty gripper, at the paper's pose
+            estimates = {name: ((w[:, :, 2].sum(axis=1) - empty) / 9.81 * 1000.0).tolist() for name, w in held.items()}
+            errors = [abs(e - g) for values in estimates.values() for e, g in zip(values, payloads_g)]
+            result["runs"][f"{realism_name}/{mode_name}"] = {
+                "pca_scores": scores.tolist(), "pca_ascending": bool(np.all(np.diff(scores) > 0)),
+                "lift_estimate_g": estimates, "lift_estimate_max_error_g": float(max(errors)),
+            }  # fmt: skip
+            _progress(f"payload {realism_name} {mode_name}", result["runs"][f"{realism_name}/{mode_name}"])
+    return result
+
+
+def pick_place(quick: bool = False) -> dict:
+    """The paper's simulated pick-and-place (cube turned white side up onto a second platform of another height)
+    by the scripted expert, ideal and xplanar: success and simulated time per success against the paper's 19.661 s."""
+    import gymnasium as gym
+
+    import envs  # noqa: F401  (registers the ids)
+    from magbot_rl.experts import expert_for
+
+    episodes = 2 if quick else 10
+    result = {"paper_s": 19.661, "episodes": episodes, "runs": {}}
+    variants = {"ideal": "ideal", "xplanar": "xplanar", "xplanar_without_zones": {"preset": "xplanar", "rotation_zones": False}}
+    for name, realism in variants.items():
+        env = gym.make("MagBot/PickPlace-v0", flip=True, realism=realism)
+        expert = expert_for(env.unwrapped)
+        times, successes = [], 0
+        for episode in range(episodes):
+            observation, info = env.reset(seed=1_000_000 + episode)
+            done, steps = False, 0
+            while not done:
+                observation, _, terminated, truncated, info = env.step(expert(observation))
+                steps, done = steps + 1, terminated or truncated
+            if info["is_success"]:
+                successes += 1
+                times.append(steps * env.unwrapped.control_period_s)
+        env.close()
+        result["runs"][name] = {"success_rate": successes / episodes,
+                                "time_per_success_s": float(np.mean(times)) if times else None}  # fmt: skip
+        _progress(f"pick_place {name}", result["runs"][name])
+    return result
+
+
+EXPERIMENTS = {"accuracy": accuracy, "oscillation": oscillation, "payload": payload, "pick_place": pick_place}
+
+
+def plot(name: str, result: dict, path: Path) -> None:
+    """The experiment's figure as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if name == "oscillation":
+        figure, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        for key, run in result["runs"].items():
+            top.plot(run["time_s"], run["y_mm"], label=key)
+            bottom.plot(run["time_s"], run["alpha_torque_nm"], label=key)
+        top.set_ylabel("gripper y - target (mm)")
+        bottom.set_ylabel("mover 1 alpha torque (N m)")
+        bottom.set_xlabel("time (s)")
+        top.legend()
+        top.set_title("Held still after a 1 mm sideways step (single-track unless named)")
+    elif name == "accuracy":
+        runs = result["runs"]
+        figure, panels = plt.subplots(1, 2, figsize=(12, 4.5))
+        for panel, mode in zip(panels, MODES):
+            axes = [a for a in AXES if a in runs.get(f"ideal/{mode}", {})]
+            x = np.arange(len(axes))
+            paper = [(result["paper"][mode][a] or (np.nan,))[0] for a in axes]
+            panel.bar(x - 0.27, paper, 0.27, label="paper (real robot)")
+            for offset, realism in ((0.0, "ideal"), (0.27, "xplanar")):
+                values = [runs[f"{realism}/{mode}"][a]["quasi_static"]["mean_abs"] for a in axes]
+                panel.bar(x + offset, np.maximum(values, 1e-4), 0.27, label=f"sim {realism}, quasi-static")
+            panel.set_xticks(x, axes)
+            panel.set_yscale("log")
+            panel.set_ylabel("mean abs error (mm or deg)")
+            panel.set_title(f"{mode} mode")
+            panel.legend(fontsize=8)
+    else:
+        figure, panel = plt.subplots(figsize=(8, 4.5))
+        if name == "payload":
+            for key, run in result["runs"].items():
+                panel.plot(result["payloads_g"], run["pca_scores"], marker="o", label=key)
+            panel.set_xlabel("payload (g)")
+            panel.set_ylabel("first PCA score of the mean wrenches")
+        else:
+            names = list(result["runs"])
+            times = [result["runs"][n]["time_per_success_s"] or 0.0 for n in names]
+            panel.bar(names + ["paper"], times + [result["paper_s"]])
+            panel.set_ylabel("simulated s per success")
+        panel.legend() if name == "payload" else None
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m magbot_rl.experiments", description=__doc__.splitlines()[0])
+    parser.add_argument("name", choices=sorted(EXPERIMENTS), help="which experiment")
+    parser.add_argument("--quick", action="store_true", help="the short variant (the tests run it)")
+    parser.add_argument("--out", type=Path, default=OUT_DIR, help=f"folder for NAME.json and NAME.png ({OUT_DIR})")
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    result = EXPERIMENTS[args.name](args.quick)
+    result["wall_s"] = round(time.perf_counter() - started, 1)
+    stem = args.name + ("_quick" if args.quick else "")
+    args.out.mkdir(parents=True, exist_ok=True)
+    json_path = args.out / f"{stem}.json"
+    json_path.write_text(json.dumps(result, indent=1, default=float) + "\n")
+    plot(args.name, result, args.out / f"{stem}.png")
+    print(f"wrote {json_path} and {stem}.png in {result['wall_s']} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,239 @@
+"""The XPlanar realism mode: which of the real system's imperfections (the paper's section V, SPEC section 6) a
+scene models, with their parameters, and the pure functions the simulation applies once per control period.
+
+``Realism()`` is the ideal model; ``Realism.xplanar()`` turns every part on. Each part is one switch. A parameter
+the paper gives carries its source; every other value is an assumption, named as one where it is defined.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PidSet:
+    """One XPlanar low-level parameter set of a mover's tilt axes (alpha, beta), in Beckhoff's parallel form
+    ``u = Kp (e + 1/Tn int e dt + Tv de/dt)``, the derivative delayed by ``T1``. The paper prints the numbers
+    without units: the times are read as seconds, ``Kp`` in units of ``Realism.kp_unit_nm_per_rad``."""
+
+    kp: float  # proportional gain, in units of Realism.kp_unit_nm_per_rad
+    tn_s: float  # reset (integral) time
+    tv_s: float  # derivative time
+    t1_s: float  # derivative delay: not modelled (MuJoCo's derivative acts on the measured rate at once)
+
+    def gains(self, kp_unit_nm_per_rad: float) -> tuple[float, float, float]:
+        """(kp N m/rad, ki N m/(rad s), kd N m s/rad), ``Kp`` read in units of ``kp_unit_nm_per_rad``."""
+        kp = self.kp * kp_unit_nm_per_rad
+        return kp, kp / self.tn_s, kp * self.tv_s
+
+
+# The paper's Table III: set 0 is XPlanar's default (the MagBot's default mode), set 1 the authors' own, which
+# removes the single-track oscillation.
+PARAMETER_SETS = {0: PidSet(35.0, 0.03, 0.015, 0.001), 1: PidSet(25.0, 0.12, 0.04, 0.015)}
+# Integral (reset) times of the x, y, z and yaw axes, whose XPlanar parameters the paper does not give: an
+# assumption, slow enough to leave the model's PD loops (mover.xml) stable.
+PLANAR_RESET_TIME_S = 0.1
+
+
+@dataclass(frozen=True)
+class Randomization:
+    """Domain randomisation, drawn at every reset (uniform in each range; (1, 1) and (0, 0) leave it off).
+
+    ``mass_scale``: factor on the masses of the MagBots' parts and the cubes; ``friction_scale``: factor on every
+    geom's sliding friction; ``gain_scale``: factor on every mover controller gain; ``latency_steps``: the movers'
+    set-points arrive this many 1 ms steps late (whole numbers)."""
+
+    mass_scale: tuple[float, float] = (1.0, 1.0)
+    friction_scale: tuple[float, float] = (1.0, 1.0)
+    gain_scale: tuple[float, float] = (1.0, 1.0)
+    latency_steps: tuple[int, int] = (0, 0)
+
+    def __post_init__(self) -> None:
+        for name in ("mass_scale", "friction_scale", "gain_scale", "latency_steps"):
+            low, high = _pair(getattr(self, name), f"Randomization.{name}")
+            positive = name != "latency_steps"
+            if not (low <= high and (low > 0 if positive else low >= 0)) or (not positive and low != int(low)):
+                allowed = "0 < low <= high" if positive else "whole numbers 0 <= low <= high"
+                raise ValueError(f"Randomization.{name} must be a (low, high) range with {allowed}, got {(low, high)}")
+            if not positive and not (float(high).is_integer() and high < 40):
+                raise ValueError(f"Randomization.latency_steps must be whole numbers below 40 (one period), got {high}")
+            object.__setattr__(self, name, (int(low), int(high)) if not positive else (float(low), float(high)))
+
+    def draw(self, rng: np.random.Generator) -> dict[str, float]:
+        """One draw: mass, friction and gain factors and the latency in steps."""
+        return {
+            "mass_scale": float(rng.uniform(*self.mass_scale)),
+            "friction_scale": float(rng.uniform(*self.friction_scale)),
+            "gain_scale": float(rng.uniform(*self.gain_scale)),
+            "latency_steps": int(rng.integers(self.latency_steps[0], self.latency_steps[1] + 1)),
+        }
+
+
+def _pair(value: object, name: str) -> tuple[float, float]:
+    values = np.asarray(value, dtype=float).reshape(-1)
+    if values.shape != (2,) or not np.isfinite(values).all():
+        raise ValueError(f"{name} must be a (low, high) pair of finite numbers, got {value!r}")
+    return float(values[0]), float(values[1])
+
+
+@dataclass(frozen=True)
+class Realism:
+    """Which imperfections of the real XPlanar and Gripper MagBot the scene models (all off: the ideal model)."""
+
+    # Low-level controllers: the movers' tilt axes as XPlanar PIDs with the paper's parameter sets (chosen by the
+    # MagBot's mode as the paper does: ``parameter_sets`` = (set in default mode, set in single-track mode)), and an
+    # integral term on the x, y, z and yaw axes (reset time PLANAR_RESET_TIME_S, an assumption).
+    low_level_pid: bool = False
+    parameter_sets: tuple[int, int] = (0, 1)
+    # The unit of the paper's Kp. An assumption fitted to the paper's one finding about it: of the units tried
+    # (1, 1.1, 1.25, 1.4, 1.55, 1.7, 1.85 N m/rad), 1.4 to 1.55 alone leave set 0 steady in default mode and
+    # oscillating in single-track mode with set 1 steady in both, as the paper reports (python -m
+    # magbot_rl.experiments oscillation checks it).
+    kp_unit_nm_per_rad: float = 1.5
+    # Yaw torque that depends on the mover's yaw: the paper finds it weakest near 45 + k 90 deg. The limit is
+    # ``yaw_torque_nm * (1 - yaw_torque_dip * sin(2 yaw)**2)``; both numbers are assumptions (the paper gives none).
+    yaw_torque_by_angle: bool = False
+    yaw_torque_nm: float = 1.0
+    yaw_torque_dip: float = 0.7
+    # A temperature state per mover that rises with the yaw torque applied and lowers its limit (the paper: "the
+    # higher the temperature, the less torque"): dT/dt = heating * tau**2 - (T - 0) / cooling_time; the limit
+    # shrinks by derating_per_k per kelvin above ambient. All three are assumptions.
+    heating: bool = False
+    heating_k_per_nm2_s: float = 0.5
+    cooling_time_s: float = 60.0
+    derating_per_k: float = 0.01
+    # Rotation zones: full turns only within zone_radius_m of zone centres (from each tile's corner, m); elsewhere a
+    # mover's yaw stays within free_yaw_rad of a multiple of 90 deg (the paper: +-10 deg), or does not change.
+    # The tile centre as the only zone, and its radius, are assumptions.
+    rotation_zones: bool = False
+    zone_centres_m: tuple[tuple[float, float], ...] = ((0.12, 0.12),)
+    zone_radius_m: float = 0.02
+    free_yaw_rad: float = math.radians(10.0)
+    # Mechanical play (a dead band, either side) in the alpha/beta gear trains (rad of mover yaw) and the finger
+    # lead screw (m of opening), and Coulomb friction at the gripper's alpha and beta joints (N m) and each finger
+    # slide (N). The paper reports play around alpha's zero and in beta but no sizes: assumptions.
+    play: bool = False
+    gear_play_rad: float = math.radians(2.0)
+    finger_play_m: float = 0.0005
+    friction: bool = False
+    alpha_friction_nm: float = 0.05
+    beta_friction_nm: float = 0.5
+    finger_friction_n: float = 2.0
+    # Measurement noise (white, per control period) and drift (a random walk) on the movers' reported poses and
+    # wrenches: XPlanar's own readings. The sizes are assumptions.
+    noise: bool = False
+    pose_noise_m: float = 5e-6
+    pose_noise_rad: float = 1e-4
+    wrench_noise_n: float = 0.05
+    wrench_noise_nm: float = 0.005
+    drift_n_per_sqrt_s: float = 0.005
+    randomization: Randomization = field(default_factory=Randomization)
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.type == "bool" and not isinstance(value, (bool, np.bool_)):
+                raise ValueError(f"Realism.{f.name} must be true or false, got {value!r}")
+            if f.type == "float" and not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"Realism.{f.name} must be a finite number >= 0, got {value!r}")
+        if tuple(self.parameter_sets) not in {(a, b) for a in PARAMETER_SETS for b in PARAMETER_SETS}:
+            raise ValueError(f"Realism.parameter_sets must be two of {list(PARAMETER_SETS)}, got {self.parameter_sets}")
+        object.__setattr__(self, "parameter_sets", tuple(int(s) for s in self.parameter_sets))
+        centres = np.asarray(self.zone_centres_m, dtype=float)
+        if centres.ndim != 2 or centres.shape[1] != 2 or not np.isfinite(centres).all():
+            raise ValueError(f"Realism.zone_centres_m must be (x, y) pairs in m, got {self.zone_centres_m!r}")
+        object.__setattr__(self, "zone_centres_m", tuple(tuple(float(v) for v in c) for c in centres))
+        if not 0 <= self.yaw_torque_dip < 1:
+            raise ValueError(f"Realism.yaw_torque_dip must be in [0, 1), got {self.yaw_torque_dip}")
+        if min(self.cooling_time_s, self.yaw_torque_nm, self.kp_unit_nm_per_rad) <= 0:
+            raise ValueError("Realism.cooling_time_s, yaw_torque_nm and kp_unit_nm_per_rad must be > 0")
+        if isinstance(self.randomization, dict):
+            object.__setattr__(self, "randomization", Randomization(**self.randomization))
+
+    @classmethod
+    def xplanar(cls, **overrides) -> Realism:
+        """Every part on, as the paper describes the real system (``overrides``: fields to change)."""
+        parts = ("low_level_pid", "yaw_torque_by_angle", "heating", "rotation_zones", "play", "friction", "noise")
+        return cls(**{**dict.fromkeys(parts, True), **overrides})
+
+    @classmethod
+    def from_option(cls, value: str | dict | Realism | None) -> Realism:
+        """An env or scene option: ``"ideal"``, ``"xplanar"``, a ``Realism``, or a mapping of its fields (with an
+        optional ``preset`` key, "ideal" by default, that the fields change); ``ValueError`` naming the keys."""
+        if value is None or isinstance(value, Realism):
+            return value if value is not None else cls()
+        presets = {"ideal": cls, "xplanar": cls.xplanar}
+        if isinstance(value, str):
+            if value not in presets:
+                raise ValueError(f"realism must be one of {list(presets)} or a mapping of fields, got {value!r}")
+            return presets[value]()
+        if not isinstance(value, dict):
+            raise ValueError(f"realism must be one of {list(presets)} or a mapping of fields, got {value!r}")
+        options = dict(value)
+        preset = options.pop("preset", "ideal")
+        names = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(options) - set(names))
+        if preset not in presets or unknown:
+            raise ValueError(f"realism keys must be 'preset' ({list(presets)}) and fields of Realism {names}; got {value!r}")
+        return presets[preset](**options)
+
+    @property
+    def ideal(self) -> bool:
+        """Whether nothing of the real system's imperfections is modelled."""
+        return self == Realism()
+
+
+def tilt_gains(realism: Realism, single_track: np.ndarray) -> np.ndarray:
+    """``(n, 3)`` (kp, ki, kd) of each mover's tilt axes for its MagBot's mode ``single_track`` ``(n,)`` bool."""
+    table = np.array([PARAMETER_SETS[s].gains(realism.kp_unit_nm_per_rad) for s in realism.parameter_sets])
+    return table[np.asarray(single_track, dtype=int)]
+
+
+def yaw_torque_limit_nm(realism: Realism, yaw_rad: np.ndarray, temperature_k: np.ndarray) -> np.ndarray:
+    """Yaw torque available ``(...)`` (N m) at yaws ``(...)`` and temperatures above ambient ``(...)`` (K)."""
+    limit = realism.yaw_torque_nm * (1.0 - realism.yaw_torque_dip * np.sin(2.0 * np.asarray(yaw_rad)) ** 2)
+    if realism.heating:
+        limit = limit * np.clip(1.0 - realism.derating_per_k * np.asarray(temperature_k), 0.1, 1.0)
+    return limit
+
+
+def heated(realism: Realism, temperature_k: np.ndarray, torque_nm: np.ndarray, duration_s: float) -> np.ndarray:
+    """Temperatures above ambient ``(n,)`` (K) after ``duration_s`` at yaw torques ``torque_nm`` ``(n,)``: the exact
+    solution of dT/dt = heating tau**2 - T / cooling_time over the interval."""
+    steady = realism.heating_k_per_nm2_s * realism.cooling_time_s * np.asarray(torque_nm) ** 2
+    decay = math.exp(-duration_s / realism.cooling_time_s)
+    return steady + (np.asarray(temperature_k) - steady) * decay
+
+
+def in_rotation_zone(realism: Realism, tile_size_m: float, xy_m: np.ndarray) -> np.ndarray:
+    """Whether movers at ``xy_m`` ``(..., 2)`` stand in a rotation zone: ``(...)`` bool."""
+    local = np.mod(np.asarray(xy_m, dtype=float), tile_size_m)[..., None, :]  # (..., 1, 2) from the tile corner
+    centres = np.array(realism.zone_centres_m)
+    # A zone near a tile edge reaches over into the neighbour tile: compare with the centres one tile either side.
+    shifts = np.array([[i, j] for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=float) * tile_size_m
+    all_centres = (centres[:, None, :] + shifts[None]).reshape(-1, 2)
+    return (np.linalg.norm(local - all_centres, axis=-1) <= realism.zone_radius_m).any(axis=-1)
+
+
+def yaw_outside_band(realism: Realism, yaw_rad: np.ndarray) -> np.ndarray:
+    """Whether yaws ``(...)`` lie more than ``free_yaw_rad`` from every multiple of 90 deg: ``(...)`` bool."""
+    quarter = math.pi / 2
+    offset = np.asarray(yaw_rad) - quarter * np.round(np.asarray(yaw_rad) / quarter)
+    return np.abs(offset) > realism.free_yaw_rad + 1e-9
+
+
+def first_zone_violation(realism: Realism, tile_size_m: float, movers: np.ndarray, start: np.ndarray) -> tuple:
+    """The first sample ``i`` and mover ``k`` of a path ``movers`` ``(S, M, 3)`` (x, y, yaw) where a mover outside
+    the rotation zones turns to a yaw outside the free band, from the yaws at ``start`` ``(M, 3)``; (-1, -1) when
+    the path keeps the rule. A mover already outside the band may stay there, but not turn."""
+    yaw = movers[..., 2]
+    turned = np.abs(yaw - start[None, :, 2]) > 1e-9
+    bad = turned & yaw_outside_band(realism, yaw) & ~in_rotation_zone(realism, tile_size_m, movers[..., :2])
+    if not bad.any():
+        return -1, -1
+    sample, mover = np.argwhere(bad)[0]
+    return int(sample), int(mover)
