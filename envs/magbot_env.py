@@ -15,9 +15,9 @@ import gymnasium as gym
 import numpy as np
 
 from magbot_rl.config import ENV_OPTIONS, check_env_options
-from magbot_rl.model.realism import Realism
 from magbot_rl.control.action_maps import make_action_map
 from magbot_rl.control.planner import MotionLimits
+from magbot_rl.model.realism import Realism
 from magbot_rl.rendering import SceneView
 from magbot_rl.robot import CommandReport
 from magbot_rl.sim.collisions import Collisions

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from magbot_rl.model.kinematics import check_workspace, describe_limits, inverse_kinematics
+from magbot_rl.model.kinematics import check_workspace, inverse_kinematics
 from magbot_rl.model.realism import Realism
 from magbot_rl.model.scene import CubeConfig, MagBotConfig, SceneConfig
 from magbot_rl.sim.simulation import Simulation
@@ -33,7 +33,10 @@ PAPER_ACCURACY = {
     "single_track": {"x": (0.46, 0.409), "y": (1.266, 0.931), "z": (0.357, 0.338), "alpha": None, "beta": None,
                      "gamma": (0.09, 0.068), "fingers": (0.975, 1.173)},
 }  # fmt: skip
-PAPER_TRAJECTORIES_MM = {"default": {"circle": 1.069, "helix": 2.621}, "single_track": {"circle": 1.631, "helix": 4.569}}
+PAPER_TRAJECTORIES_MM = {
+    "default": {"circle": 1.069, "helix": 2.621},
+    "single_track": {"circle": 1.631, "helix": 4.569},
+}
 # The paper's sweep ranges (m, rad, m of opening).
 SWEEPS = {"x": (0.335, 0.625), "y": (0.248, 0.641), "z": (0.36173, 0.41437), "alpha": (math.radians(-40), 0.0),
           "beta": (math.radians(-30), math.radians(30)), "gamma": (math.radians(-10), math.radians(10)),
@@ -76,20 +79,27 @@ def _error(measured: np.ndarray, commanded: np.ndarray, axis: str) -> float:
 
 
 def _sweep_points(axis: str, mode: bool, points: int) -> np.ndarray:
-    """Set points ``(points, 7)`` of one axis's sweep, every one checked against the workspace and the layout."""
-    low, high = SWEEPS[axis]
-    poses = np.tile(np.array(REST_POSE), (points, 1))
-    poses[:, _POSE_INDEX[axis]] = np.linspace(low, high, points)
+    """Set points ``(points, 7)`` of one axis's sweep. Where the paper's range leaves our layout (the lab's grid has
+    its own origin) or the workspace, the sweep keeps the part of it around the rest pose that every check passes
+    (the JSON gives the range used)."""
+    index, (low, high) = _POSE_INDEX[axis], SWEEPS[axis]
+    rest = np.array(REST_POSE)
     if axis == "alpha":  # pointing down at -40 deg the rest height would put the platform above its top
-        poses[:, 2] = 0.375
+        rest[2] = 0.375
+    dense = np.tile(rest, (201, 1))
+    dense[:, index] = np.linspace(low, high, 201)
     scene = SceneConfig()
-    flags = check_workspace(poses, mode, scene.layout, scene.z_m, mover_size_m=0.155 + 0.004)
-    bad = np.flatnonzero(flags)
-    if len(bad):  # the paper's lab grid has its own origin: keep the sweep inside ours, and say so in the JSON
-        keep = np.flatnonzero(flags == 0)
-        if len(keep) < 2:
-            raise ValueError(f"the {axis} sweep has no reachable points: {describe_limits(int(flags[bad[0]]))}")
-        poses[:, _POSE_INDEX[axis]] = np.linspace(poses[keep[0], _POSE_INDEX[axis]], poses[keep[-1], _POSE_INDEX[axis]], points)
+    feasible = check_workspace(dense, mode, scene.layout, scene.z_m, mover_size_m=0.155 + 0.004) == 0
+    middle = int(np.argmin(np.abs(dense[:, index] - np.clip(rest[index], low, high))))
+    if not feasible[middle]:
+        raise ValueError(f"the {axis} sweep's rest pose {rest.tolist()} is outside the workspace")
+    first, last = middle, middle
+    while first > 0 and feasible[first - 1]:
+        first -= 1
+    while last < 200 and feasible[last + 1]:
+        last += 1
+    poses = np.tile(rest, (points, 1))
+    poses[:, index] = np.linspace(dense[first, index], dense[last, index], points)
     return poses
 
 
@@ -256,11 +266,14 @@ def payload(quick: bool = False) -> dict:
     closed = 0.012  # the fingers commanded 4 mm inside the 16 mm cube: the pads' springs squeeze it
     result = {"payloads_g": payloads_g, "runs": {}}
     poses = {"paper": (*PAYLOAD_POSE, closed), "off_centre": (0.40, 0.42, 0.375, 0.0, 0.0, 0.3, closed),
-             "tilted": (0.55, 0.33, 0.37, -0.3, 0.0, 0.0, closed)}  # fmt: skip
+             "tilted": (0.50, 0.40, 0.37, -0.3, 0.0, 0.0, closed)}  # fmt: skip
     for realism_name, realism in _realisms(quick).items():
         for mode_name, mode in MODES.items():
-            held = {name: np.array([_held_wrenches(np.array(p), mode, g / 1000.0, realism, seconds) for g in payloads_g])
-                    for name, p in (poses if not quick else {"paper": poses["paper"]}).items()}  # fmt: skip
+            measured = poses if not quick else {"paper": poses["paper"]}
+            held = {
+                name: np.array([_held_wrenches(np.array(p), mode, g / 1000.0, realism, seconds) for g in payloads_g])
+                for name, p in measured.items()
+            }
             paper = held["paper"]
             features = paper[:, 0] - paper[:, 1] if not mode else paper.mean(axis=1)
             scores = _pca_projection(features)
@@ -285,7 +298,11 @@ def pick_place(quick: bool = False) -> dict:
 
     episodes = 2 if quick else 10
     result = {"paper_s": 19.661, "episodes": episodes, "runs": {}}
-    variants = {"ideal": "ideal", "xplanar": "xplanar", "xplanar_without_zones": {"preset": "xplanar", "rotation_zones": False}}
+    variants = {
+        "ideal": "ideal",
+        "xplanar": "xplanar",
+        "xplanar_without_zones": {"preset": "xplanar", "rotation_zones": False},
+    }
     for name, realism in variants.items():
         env = gym.make("MagBot/PickPlace-v0", flip=True, realism=realism)
         expert = expert_for(env.unwrapped)

@@ -113,16 +113,29 @@ class Realism:
     zone_centres_m: tuple[tuple[float, float], ...] = ((0.12, 0.12),)
     zone_radius_m: float = 0.02
     free_yaw_rad: float = math.radians(10.0)
-    # Mechanical play (a dead band, either side) in the alpha/beta gear trains (rad of mover yaw) and the finger
-    # lead screw (m of opening), and Coulomb friction at the gripper's alpha and beta joints (N m) and each finger
-    # slide (N). The paper reports play around alpha's zero and in beta but no sizes: assumptions.
+    # Mechanical play and compliance: the alpha/beta gear trains (printed gears and toothed belts) as springs of
+    # gear_stiffness_nm_per_rad with a dead band of +-gear_play_rad (rad of mover yaw), the finger lead screw with a
+    # dead band of +-finger_play_m; Coulomb friction at the gripper's alpha and beta joints (N m) and each finger
+    # slide (N). The paper reports play around alpha's zero and in beta, but no sizes: all are assumptions.
     play: bool = False
-    gear_play_rad: float = math.radians(2.0)
+    gear_play_rad: float = math.radians(0.3)
+    gear_stiffness_nm_per_rad: float = 10.0
+    gear_damping_nm_s_per_rad: float = 0.05
     finger_play_m: float = 0.0005
     friction: bool = False
     alpha_friction_nm: float = 0.05
-    beta_friction_nm: float = 0.5
+    beta_friction_nm: float = 1.5
     finger_friction_n: float = 2.0
+    # Link lengths as built: each of links k12 (legs 1, 2) and k3 this much longer than the CAD length that the IK
+    # uses (m). The MagBot is 3D-printed; deviations of a few tenths of a millimetre are an assumption.
+    geometry_errors: bool = False
+    link_length_errors_m: tuple[float, float, float] = (0.0004, -0.0003, 0.0005)
+    # Tiles as mounted: each tile places the movers over it off by a fixed (x, y) offset, drawn once per layout
+    # (normal, tile_offset_std_m per axis, seed tile_offset_seed), which the mover's own position reading does not
+    # see. The size is an assumption (mounting tolerances of a few tenths of a millimetre).
+    tile_offsets: bool = False
+    tile_offset_std_m: float = 0.0006
+    tile_offset_seed: int = 2026
     # Measurement noise (white, per control period) and drift (a random walk) on the movers' reported poses and
     # wrenches: XPlanar's own readings. The sizes are assumptions.
     noise: bool = False
@@ -143,6 +156,12 @@ class Realism:
         if tuple(self.parameter_sets) not in {(a, b) for a in PARAMETER_SETS for b in PARAMETER_SETS}:
             raise ValueError(f"Realism.parameter_sets must be two of {list(PARAMETER_SETS)}, got {self.parameter_sets}")
         object.__setattr__(self, "parameter_sets", tuple(int(s) for s in self.parameter_sets))
+        errors = np.asarray(self.link_length_errors_m, dtype=float)
+        if errors.shape != (3,) or not (np.abs(errors) < 0.005).all():
+            raise ValueError(
+                f"Realism.link_length_errors_m must be 3 lengths in m below 5 mm, got {self.link_length_errors_m!r}"
+            )
+        object.__setattr__(self, "link_length_errors_m", tuple(float(v) for v in errors))
         centres = np.asarray(self.zone_centres_m, dtype=float)
         if centres.ndim != 2 or centres.shape[1] != 2 or not np.isfinite(centres).all():
             raise ValueError(f"Realism.zone_centres_m must be (x, y) pairs in m, got {self.zone_centres_m!r}")
@@ -157,7 +176,8 @@ class Realism:
     @classmethod
     def xplanar(cls, **overrides) -> Realism:
         """Every part on, as the paper describes the real system (``overrides``: fields to change)."""
-        parts = ("low_level_pid", "yaw_torque_by_angle", "heating", "rotation_zones", "play", "friction", "noise")
+        parts = ("low_level_pid", "yaw_torque_by_angle", "heating", "rotation_zones", "play", "friction",
+                 "geometry_errors", "tile_offsets", "noise")  # fmt: skip
         return cls(**{**dict.fromkeys(parts, True), **overrides})
 
     @classmethod
@@ -178,13 +198,23 @@ class Realism:
         names = [f.name for f in dataclasses.fields(cls)]
         unknown = sorted(set(options) - set(names))
         if preset not in presets or unknown:
-            raise ValueError(f"realism keys must be 'preset' ({list(presets)}) and fields of Realism {names}; got {value!r}")
+            raise ValueError(
+                f"realism keys must be 'preset' ({list(presets)}) and fields of Realism {names}; got {value!r}"
+            )
         return presets[preset](**options)
 
     @property
     def ideal(self) -> bool:
         """Whether nothing of the real system's imperfections is modelled."""
         return self == Realism()
+
+
+def tile_offsets_m(realism: Realism, tile_grid_shape: tuple[int, int]) -> np.ndarray:
+    """The fixed (x, y) placement offset of every tile ``(n_x, n_y, 2)`` (m); zeros without ``tile_offsets``."""
+    if not realism.tile_offsets:
+        return np.zeros((*tile_grid_shape, 2))
+    rng = np.random.default_rng(realism.tile_offset_seed)
+    return rng.normal(0.0, realism.tile_offset_std_m, (*tile_grid_shape, 2))
 
 
 def tilt_gains(realism: Realism, single_track: np.ndarray) -> np.ndarray:

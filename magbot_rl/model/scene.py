@@ -440,18 +440,32 @@ def _add_realism(spec: mujoco.MjSpec, config: SceneConfig) -> None:
             joint.actfrcrange = [-realism.yaw_torque_nm, realism.yaw_torque_nm]  # the simulation updates it
     for b in range(len(config.magbots)):
         if realism.play:
-            plays = {"gear_train1": realism.gear_play_rad, "gear_train2": realism.gear_play_rad,
-                     "lead_screw": realism.finger_play_m * abs(GEOMETRY.s3_rad_per_m)}  # fmt: skip
-            for name, play in plays.items():
+            for name in ("gear_train1", "gear_train2", "lead_screw"):
                 spec.delete(spec.equality(f"magbot{b}/{name}"))
-                tendon = spec.tendon(f"magbot{b}/{name}")  # a dead band of +-play instead of a rigid coupling
-                tendon.limited, tendon.range = mujoco.mjtLimited.mjLIMITED_TRUE, [-play, play]
-                tendon.solref_limit, tendon.solimp_limit = [0.002, 1.0], [0.99, 0.999, 0.001, 0.5, 2.0]
+            for name in ("gear_train1", "gear_train2"):  # a spring with a dead band instead of a rigid coupling
+                tendon = spec.tendon(f"magbot{b}/{name}")
+                tendon.stiffness = [realism.gear_stiffness_nm_per_rad, 0.0, 0.0]  # linear: no higher-order terms
+                tendon.damping = [realism.gear_damping_nm_s_per_rad, 0.0, 0.0]
+                tendon.springlength = [-realism.gear_play_rad, realism.gear_play_rad]
+            play = realism.finger_play_m * abs(GEOMETRY.s3_rad_per_m)  # rad of mover 3's yaw
+            tendon = spec.tendon(f"magbot{b}/lead_screw")  # rigid at the ends of its dead band
+            tendon.limited, tendon.range = mujoco.mjtLimited.mjLIMITED_TRUE, [-play, play]
+            tendon.solref_limit, tendon.solimp_limit = [0.002, 1.0], [0.99, 0.999, 0.001, 0.5, 2.0]
+        if realism.geometry_errors:
+            for leg, error in enumerate(realism.link_length_errors_m, start=1):
+                spec.body(f"magbot{b}/base{leg}").pos[2] -= error  # the link hangs down to its base
+                link = spec.geom(f"magbot{b}/link{leg}")
+                link.fromto[5] -= error
         if realism.friction:
-            spec.joint(f"magbot{b}/alpha").frictionloss = realism.alpha_friction_nm
-            spec.joint(f"magbot{b}/beta").frictionloss = realism.beta_friction_nm
-            for side in ("left", "right"):
-                spec.joint(f"magbot{b}/finger_{side}").frictionloss = realism.finger_friction_n
+            finger = realism.finger_friction_n
+            frictions = {"alpha": realism.alpha_friction_nm, "beta": realism.beta_friction_nm,
+                         "finger_left": finger, "finger_right": finger}  # fmt: skip
+            for name, friction in frictions.items():
+                joint = spec.joint(f"magbot{b}/{name}")
+                # Near-rigid friction: MuJoCo's soft default lets a loaded joint creep, so that a stuck gear train
+                # would relax within a second.
+                joint.frictionloss, joint.solref_friction = friction, [0.001, 1.0]
+                joint.solimp_friction = [0.999, 0.9999, 0.001, 0.5, 2.0]
 
 
 def build_model(config: SceneConfig) -> mujoco.MjModel:

@@ -9,7 +9,7 @@ import math
 import mujoco
 import numpy as np
 
-from magbot_rl.model.realism import Realism, heated, tilt_gains, yaw_torque_limit_nm
+from magbot_rl.model.realism import Realism, heated, tile_offsets_m, tilt_gains, yaw_torque_limit_nm
 from magbot_rl.model.scene import MOVER_JOINTS, SceneConfig, integral_actuator
 
 _TILT = [MOVER_JOINTS.index("alpha"), MOVER_JOINTS.index("beta")]
@@ -43,6 +43,8 @@ class RealismState:
         }
         randomised = [i for i in range(model.nbody) if model.body(i).name.startswith(("magbot", "cube"))]
         self._randomised_bodies = np.array(randomised, dtype=int)
+        self._tile_offsets = tile_offsets_m(self.realism, scene.layout.mask.shape)  # (n_x, n_y, 2)
+        self._tile_size_m = scene.layout.tile_size_m
         self.rng = np.random.default_rng(None if seed is None else [seed, _SEED_SALT])
         self.draw = {"mass_scale": 1.0, "friction_scale": 1.0, "gain_scale": 1.0, "latency_steps": 0}
         self.temperature_k = np.zeros(n)
@@ -102,6 +104,14 @@ class RealismState:
         references[..., [0, 1, 5]] = plan
         references[..., 2] = z_m
         controls[:, self._integrals] = gear[None] * references
+
+    def offset(self, planar: np.ndarray) -> None:
+        """Add the offset of the tile under each planned mover to its (x, y) controls ``(steps, n, 3)``, in place."""
+        if not self.realism.tile_offsets:
+            return
+        shape = np.array(self._tile_offsets.shape[:2]) - 1
+        tiles = np.clip(np.floor(planar[..., :2] / self._tile_size_m).astype(int), 0, shape)
+        planar[..., :2] += self._tile_offsets[tiles[..., 0], tiles[..., 1]]
 
     def delay(self, controls: np.ndarray) -> None:
         """Shift a period's controls ``(steps, nu)`` in place by this episode's latency: its first steps repeat

@@ -414,11 +414,11 @@ class Simulation:
 
     def _fill_controls(self, plan: np.ndarray) -> None:
         velocity = (plan[1:] - plan[:-1]) * (1.0 / self.model.opt.timestep)  # (steps, n_movers, 3)
-        controls = self._ctrl[0]
-        controls[:, self._index.planar_yaw_actuators] = (
-            plan[1:] + self._index.planar_yaw_feedforward_s * velocity
-        ).reshape(self.steps_per_period, -1)
-        self._realism.fill_integral_controls(self.model, controls, plan[1:], self.scene.z_m)
+        controls, reference = self._ctrl[0], plan[1:].copy()
+        self._realism.offset(reference)  # where the tiles really put the movers commanded to the plan
+        planar = reference + self._index.planar_yaw_feedforward_s * velocity
+        controls[:, self._index.planar_yaw_actuators] = planar.reshape(self.steps_per_period, -1)
+        self._realism.fill_integral_controls(self.model, controls, reference, self.scene.z_m)
         self._realism.delay(controls)
 
     def step(self, n_periods: int = 1) -> Collisions:

@@ -1,0 +1,177 @@
+"""The realism mode: each part changes what it should, against the ideal model or a physical expectation, and the
+paper's experiments run in their quick variants with their key figures in band."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import envs  # noqa: F401
+from magbot_rl import experiments
+from magbot_rl.model.realism import Randomization, Realism, heated, in_rotation_zone, yaw_torque_limit_nm
+from magbot_rl.model.scene import MagBotConfig, SceneConfig
+from magbot_rl.sim.simulation import Simulation
+
+POSE = (0.48, 0.36, 0.39, 0.0, 0.0, 0.0, 0.005)
+
+
+def _sim(realism: Realism, pose=POSE, single_track=False, **kwargs) -> Simulation:
+    return Simulation(SceneConfig(magbots=(MagBotConfig(pose, single_track),), realism=realism), seed=0, **kwargs)
+
+
+def _hold(sim: Simulation, pose, periods: int) -> np.ndarray:
+    for _ in range(periods):
+        sim.magbots[0].command_gripper(np.array(pose))
+        sim.step()
+    return sim.magbots[0].gripper_pose()
+
+
+def test_the_options_parse_and_refuse_with_the_allowed_values():
+    assert Realism.from_option("ideal").ideal and not Realism.from_option("xplanar").ideal
+    assert Realism.from_option({"preset": "xplanar", "noise": False}) == Realism.xplanar(noise=False)
+    for bad, words in (("real", "ideal"), ({"nosie": True}, "fields of Realism"), ({"play": "yes"}, "true or false"),
+                       ({"yaw_torque_dip": 1.5}, "[0, 1)"), ({"parameter_sets": (0, 2)}, "two of")):  # fmt: skip
+        with pytest.raises(ValueError, match=words.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
+            Realism.from_option(bad)
+    with pytest.raises(ValueError, match="latency_steps"):
+        Randomization(latency_steps=(0, 2.5))
+    with pytest.raises(ValueError, match="realism"):
+        gym.make("MagBot/Reach-v0", realism="real")
+
+
+def test_the_yaw_torque_is_weakest_at_45_degrees_and_falls_with_temperature():
+    realism = Realism.xplanar()
+    yaws = np.radians([0.0, 45.0, 90.0, 135.0, 225.0])
+    limits = yaw_torque_limit_nm(realism, yaws, np.zeros(5))
+    np.testing.assert_allclose(limits[[0, 2]], realism.yaw_torque_nm)
+    np.testing.assert_allclose(limits[[1, 3, 4]], realism.yaw_torque_nm * (1 - realism.yaw_torque_dip))
+    assert yaw_torque_limit_nm(realism, 0.0, 10.0) < realism.yaw_torque_nm
+    # dT/dt = h tau^2 - T / c: from ambient, after one time constant T = (1 - 1/e) of its steady value h c tau^2.
+    steady = realism.heating_k_per_nm2_s * realism.cooling_time_s * 0.5**2
+    np.testing.assert_allclose(heated(realism, np.zeros(1), np.array([0.5]), realism.cooling_time_s),
+                               steady * (1 - math.exp(-1)))  # fmt: skip
+
+
+def test_the_integral_term_removes_the_static_sag():
+    # Ideal PD movers sag under the MagBot's weight (0.1 to 0.4 mm); the integral terms pull them back to the set-point.
+    ideal = _hold(_sim(Realism()), POSE, 50)
+    pid = _hold(_sim(Realism(low_level_pid=True)), POSE, 50)
+    assert abs(ideal[2] - POSE[2]) > 1e-4
+    assert abs(pid[2] - POSE[2]) < 0.3 * abs(ideal[2] - POSE[2])
+
+
+def test_parameter_set_0_oscillates_in_single_track_and_set_1_does_not():
+    result = experiments.oscillation(quick=True)["runs"]
+    assert result["set0"]["y_amplitude_mm"] > 0.5  # the paper's Fig. 8: clearly visible
+    assert result["set1"]["y_amplitude_mm"] < 0.05
+    # The third mover steadies default mode: what is left of the step's transient is a few per cent of it.
+    assert result["default_mode_set0"]["y_amplitude_mm"] < 0.1 * result["set0"]["y_amplitude_mm"]
+    assert 1.0 < result["set0"]["frequency_hz"] < 25.0
+
+
+def test_beta_error_grows_as_the_yaw_torque_limit_falls():
+    errors = []
+    for torque_nm in (2.0, 0.6):
+        realism = Realism(
+            low_level_pid=True, yaw_torque_by_angle=True, yaw_torque_nm=torque_nm, play=True, friction=True
+        )
+        pose = np.array(POSE)
+        pose[4] = math.radians(30.0)
+        errors.append(abs(math.degrees(_hold(_sim(realism), pose, 75)[4] - pose[4])))
+    # With torque to spare, beta lags by at most what friction winds into the two gear trains' springs.
+    strong = Realism()
+    assert errors[0] < math.degrees(strong.beta_friction_nm / (2 * strong.gear_stiffness_nm_per_rad)) + 1.0
+    assert errors[1] > errors[0] + 10.0, errors  # at 0.6 N m the movers stall well short of 30 deg
+
+
+def test_full_turns_are_refused_outside_the_rotation_zones_and_allowed_inside():
+    realism = Realism(rotation_zones=True)
+    assert in_rotation_zone(realism, 0.24, np.array([0.36, 0.36])) and not in_rotation_zone(
+        realism, 0.24, np.array([0.3, 0.3])
+    )
+    closed = (*POSE[:6], 0.0)  # fingers closed: every mover at yaw 0
+    sim = _sim(realism, closed)
+    magbot = sim.magbots[0]
+    opened = np.array(closed)
+    opened[6] = 0.012  # mover 3 turns 38 rad
+    report = magbot.command_gripper(opened)
+    assert report.refused and "rotation zones" in report.reason and "mover 2" in report.reason
+    np.testing.assert_allclose(magbot.gripper_target(), closed)
+    small = np.array(closed)
+    small[5] = math.radians(8.0)  # within the +-10 deg every mover may turn anywhere
+    assert magbot.command_gripper(small).reason == ""
+    np.testing.assert_allclose(magbot.gripper_target(), small)
+    movers = magbot.mover_setpoints()
+    zones = tuple(tuple(float(v) for v in np.mod(m[:2], 0.24)) for m in movers)
+    inside = _sim(Realism(rotation_zones=True, zone_centres_m=zones, zone_radius_m=0.01), closed)
+    assert inside.magbots[0].command_gripper(opened).reason == ""
+
+
+def test_play_lets_the_gripper_move_within_its_dead_band_only():
+    realism = Realism(play=True, gear_stiffness_nm_per_rad=200.0)  # stiff outside the band: play alone
+    alpha = _hold(_sim(realism), POSE, 50)[3]
+    play_alpha = realism.gear_play_rad / 0.9969
+    assert 0.2 * play_alpha < abs(alpha) < 1.5 * play_alpha  # the arm leans into its play, no further
+    assert abs(_hold(_sim(Realism()), POSE, 50)[3]) < 0.1 * play_alpha
+
+
+def test_noise_is_seeded_and_leaves_the_physics_alone():
+    first, second = (_sim(Realism(noise=True)) for _ in range(2))
+    plain = _sim(Realism())
+    for sim in (first, second, plain):
+        _hold(sim, POSE, 10)
+    np.testing.assert_array_equal(first.magbots[0].mover_wrenches(), second.magbots[0].mover_wrenches())
+    noise = first.magbots[0].mover_wrenches() - plain.magbots[0].mover_wrenches()
+    assert 0 < np.abs(noise[:, :3]).max() < 10 * Realism().wrench_noise_n
+    np.testing.assert_allclose(first.magbots[0].gripper_pose(), plain.magbots[0].gripper_pose(), atol=1e-12)
+
+
+def test_domain_randomisation_draws_per_reset_and_latency_delays_the_movers():
+    realism = Realism(randomization=Randomization(mass_scale=(0.5, 2.0), latency_steps=(20, 20)))
+    sim = _sim(realism)
+    masses = [sim.model.body_mass[sim.model.body("magbot0/platform").id]]
+    sim.reset(seed=1)
+    masses.append(sim.model.body_mass[sim.model.body("magbot0/platform").id])
+    assert masses[0] != masses[1] and 0.5 * 0.62 <= min(masses) and max(masses) <= 2.0 * 0.62
+    # A 20 ms latency: the period's first 20 set-points are the previous period's last.
+    late, prompt = sim, _sim(Realism())
+    for s in (late, prompt):
+        s.reset(seed=1)
+        moved = np.array(POSE)
+        moved[0] += 0.02
+        s.magbots[0].command_gripper(moved)
+        s.step()
+    assert late.magbots[0].mover_poses()[0, 0] < prompt.magbots[0].mover_poses()[0, 0] - 1e-4
+
+
+def test_an_env_in_xplanar_mode_steps_and_reports_refusals():
+    env = gym.make("MagBot/PickPlace-v0", realism="xplanar")
+    env.reset(seed=0)
+    for _ in range(5):
+        _, reward, _, _, info = env.step(env.action_space.sample())
+        assert np.isfinite(reward) and info["warnings"] == {}
+    env.close()
+
+
+def test_the_quick_accuracy_experiment_writes_its_table(tmp_path):
+    assert experiments.main(["accuracy", "--quick", "--out", str(tmp_path)]) == 0
+    result = json.loads((tmp_path / "accuracy_quick.json").read_text())
+    ideal, xplanar = result["runs"]["ideal/default"], result["runs"]["xplanar/default"]
+    # The ideal model is far more accurate than the real robot; the xplanar mode's beta error is the paper's kind.
+    assert ideal["x"]["quasi_static"]["mean_abs"] < 0.05 and ideal["beta"]["quasi_static"]["mean_abs"] < 0.1
+    assert xplanar["beta"]["quasi_static"]["mean_abs"] > 10 * ideal["beta"]["quasi_static"]["mean_abs"]
+    assert (tmp_path / "accuracy_quick.png").stat().st_size > 1000
+
+
+def test_the_quick_payload_experiment_orders_the_payloads():
+    result = experiments.payload(quick=True)["runs"]
+    for key, run in result.items():
+        assert run["pca_ascending"], key
+    # The total lift weighs the payload to a fraction of a gram in the ideal model; the xplanar mode's soft tilt
+    # axes, play and noise leave a few grams to a few tens in the quick variant's 1 s hold.
+    assert max(result[f"ideal/{mode}"]["lift_estimate_max_error_g"] for mode in ("default", "single_track")) < 1.0
+    assert max(result[f"xplanar/{mode}"]["lift_estimate_max_error_g"] for mode in ("default", "single_track")) < 25.0
