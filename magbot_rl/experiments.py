@@ -108,24 +108,37 @@ def _statistics(errors: list[float]) -> dict:
     return {"mean_abs": float(values.mean()), "std_abs": float(values.std()), "max_abs": float(values.max())}
 
 
-def _track(sim: Simulation, targets: Callable[[float], np.ndarray], duration_s: float, every: int = 1):
-    """Stream ``targets(t)`` (7,) to MagBot 0 once per control period for ``duration_s``; the commanded and measured
-    poses ``(periods, 7)`` each, read after each period."""
-    magbot, commanded, measured = sim.magbots[0], [], []
-    for period in range(int(round(duration_s / sim.control_period_s))):
-        target = targets(period * sim.control_period_s)
-        magbot.command_gripper(target)
+def _track(sim: Simulation, targets: Callable[[float], np.ndarray], duration_s: float, feedforward: bool = False):
+    """Stream ``targets(t)`` (7,) to MagBot 0 once per control period for ``duration_s``: the pose at the period's
+    end, or with ``feedforward`` the pose at its start and the path's rate (``command_gripper(velocity=...)``). The
+    poses the path had at the periods' ends and those measured then, ``(periods, 7)`` each."""
+    magbot, commanded, measured, period_s = sim.magbots[0], [], [], sim.control_period_s
+    for period in range(int(round(duration_s / period_s))):
+        start, end = period * period_s, (period + 1) * period_s
+        if feedforward:
+            rate = (targets(start + 1e-3) - targets(start - 1e-3)) / 2e-3
+            magbot.command_gripper(targets(start), velocity=rate)
+        else:
+            magbot.command_gripper(targets(end))
         sim.step()
-        if period % every == 0:
-            commanded.append(target)
-            measured.append(magbot.gripper_pose())
+        commanded.append(targets(end))
+        measured.append(magbot.gripper_pose())
     return np.array(commanded), np.array(measured)
+
+
+def _sweep_simulation(axis: str, mode: bool, realism: Realism, start: np.ndarray) -> Simulation:
+    """A simulation at a sweep's first pose. For the fingers, movers 1 and 2 fly at 3.5 mm as the paper's did, which
+    takes mover 3's load off (without it, xplanar's mover 3 cannot turn the fingers in single-track mode)."""
+    sim = Simulation(_scene(start, mode, _zones_at(start, mode, realism, 0.06)), seed=0)
+    if axis == "fingers":
+        sim.magbots[0].command_flight_altitudes([0.0035, 0.0035, 0.001])
+        _track(sim, lambda t: start, 0.5)
+    return sim
 
 
 def _quasi_static(axis: str, mode: bool, realism: Realism, points: int, hold_s: float) -> dict:
     poses = _sweep_points(axis, mode, points)
-    realism = _zones_at(poses[0], mode, realism, 0.06)
-    sim = Simulation(_scene(poses[0], mode, realism), seed=0)
+    sim = _sweep_simulation(axis, mode, realism, poses[0])
     errors = []
     for pose in poses:
         commanded, measured = _track(sim, lambda t, p=pose: p, hold_s)
@@ -137,8 +150,7 @@ def _quasi_static(axis: str, mode: bool, realism: Realism, points: int, hold_s: 
 def _continuous(axis: str, mode: bool, realism: Realism, duration_s: float) -> dict:
     poses = _sweep_points(axis, mode, 9)
     low, high = poses[0], poses[-1]
-    realism = _zones_at(low, mode, realism, 0.06)
-    sim = Simulation(_scene(low, mode, realism), seed=0)
+    sim = _sweep_simulation(axis, mode, realism, low)
 
     def target(t: float) -> np.ndarray:
         return low + (high - low) * 0.5 * (1.0 - math.cos(2.0 * math.pi * t / duration_s))
@@ -151,7 +163,8 @@ def _continuous(axis: str, mode: bool, realism: Realism, duration_s: float) -> d
 def _trajectory(name: str, mode: bool, realism: Realism, quick: bool) -> dict:
     """The paper's two simultaneous-motion paths (its Fig. 7; sizes and speeds are assumptions, the paper gives
     none): an xy circle (r 50 mm, 10 s a turn) with a z sine (10 mm, 5 s), and a helix whose radius grows from 10
-    to 70 mm over four 2.5 s turns while z rises 30 mm. Error: the 3-D position error (mm) at every period."""
+    to 70 mm over four 2.5 s turns while z rises 30 mm. Error: the 3-D position error (mm) at every period's end,
+    streamed pose by pose and fed forward (pose and rate)."""
     x0, y0, z0 = 0.48, 0.36, 0.38
     rest = np.array([x0, y0, z0, 0.0, 0.0, 0.0, 0.005])
     duration = {"circle": 10.0, "helix": 10.0}[name] * (0.4 if quick else 1.0)
@@ -167,10 +180,13 @@ def _trajectory(name: str, mode: bool, realism: Realism, quick: bool) -> dict:
         pose[0], pose[1] = x0 + radius * math.cos(angle), y0 + radius * math.sin(angle)
         return pose
 
-    sim = Simulation(_scene(target(0.0), mode, realism), seed=0)
-    commanded, measured = _track(sim, target, duration)
-    errors = 1000.0 * np.linalg.norm(measured[:, :3] - commanded[:, :3], axis=1)
-    return {**_statistics(errors.tolist()), "warnings": sim.warnings()}
+    result = {}
+    for key, feedforward in (("streamed", False), ("fed_forward", True)):
+        sim = Simulation(_scene(target(0.0), mode, realism), seed=0)
+        commanded, measured = _track(sim, target, duration, feedforward)
+        errors = 1000.0 * np.linalg.norm(measured[:, :3] - commanded[:, :3], axis=1)
+        result[key] = {**_statistics(errors.tolist()), "warnings": sim.warnings()}
+    return result
 
 
 def accuracy(quick: bool = False) -> dict:

@@ -39,6 +39,7 @@ LINKAGE_UPPER = np.array(
     [np.inf, np.inf, GEOMETRY.theta_max_rad, GEOMETRY.alpha_max_rad, np.inf, np.inf, GEOMETRY.finger_opening_max_m]
 )  # fmt: skip
 _D12_RANGE_M = tuple(mover_distances(np.array([GEOMETRY.z_p_max, GEOMETRY.z_p_min]))[0])  # the linkage's reach
+_RATE_PROBE_S = 1e-4  # time step of the finite difference that turns a pose rate into linkage-coordinate rates
 _YAW_WEIGHT_M_PER_RAD = 0.01  # how a mover's yaw error counts in the strain, next to its planar error
 
 
@@ -108,6 +109,10 @@ class Mover:
         sim._unchecked_movers[self.index] = False
         return CommandReport(float(np.linalg.norm(target - accepted)), refused, reason=reason)
 
+    def command_altitude(self, altitude_m: float) -> None:
+        """Fly at ``altitude_m`` above the tiles (see :meth:`Simulation.command_flight_altitudes`)."""
+        self._sim.command_flight_altitudes([self.index], altitude_m)
+
     def command_unsafe(self, target: np.ndarray) -> None:
         """Raw (x, y, gamma) target ``(3,)``, motion-limited but checked for nothing: it may leave the tiles, and
         on a MagBot's mover it pulls the linkage apart. The MagBot then leaves pose control until its next
@@ -145,6 +150,7 @@ class MagBot:
         self._fallback = coords[None].copy()  # (1, 7) where it brakes to when the way to the target is not clear
         self._mode = bool(single_track)  # mode of the target
         self._raw = False  # driven by raw mover commands
+        self._target_velocity = np.zeros(7)  # linkage-coordinate rates of the target, for the next period only
 
     def _set_target(self, coords: np.ndarray) -> None:
         """Accept a command (linkage coordinates); the pose and movers it stands for are worked out once."""
@@ -175,13 +181,23 @@ class MagBot:
         if self._raw:
             return None
         self._channel.target[0] = self._target
+        self._channel.target_velocity = self._target_velocity[None].copy()
+        self._target_velocity = np.zeros(7)  # a streamed pose's rate holds for one period: the next command renews it
         movers, braked = self._sim._plan_checked(self._channel, self._fallback, np.ones(1, dtype=bool))
         self.braking_periods += braked
         return movers[:, 0]
 
     # ------------------------------------------------------------------ commands
-    def command_gripper(self, pose: np.ndarray, single_track: bool | None = None) -> CommandReport:
+    def command_gripper(
+        self, pose: np.ndarray, single_track: bool | None = None, velocity: np.ndarray | None = None
+    ) -> CommandReport:
         """Send the gripper towards ``pose`` (7,) through the IK, in mode ``single_track`` (None: keep it).
+
+        ``velocity`` (7,) (m/s, rad/s; the opening in m/s) streams a trajectory: ``pose`` is where it is at the
+        start of the coming period and ``velocity`` how fast it moves on. The planner then follows the moving target
+        through the period (it closes in on it in the frame that moves with it) instead of stopping at each pose,
+        which lags a streamed path by about a period (2.5 mm on a 0.1 m/s circle; 0.45 mm fed forward). It holds for
+        one period; where the pose is cut short it is dropped.
 
         The pose is clipped into the box limits (alpha, finger opening, platform height), then shortened along
         the straight path in linkage coordinates from the current set-point until every point on the way keeps
@@ -190,6 +206,7 @@ class MagBot:
         Raises ``ValueError`` only for a malformed or non-finite pose, or a mode that is not a bool.
         """
         pose = require_finite(pose, "pose", POSE_FIELDS).reshape(7)
+        rate = np.zeros(7) if velocity is None else require_finite(velocity, "velocity", POSE_FIELDS).reshape(7)
         if single_track is not None and not isinstance(single_track, bool | np.bool_):
             raise ValueError(f"single_track must be True, False or None (keep the mode), got {single_track!r}")
         if self._raw:
@@ -205,6 +222,10 @@ class MagBot:
         accepted, reason = sim._within_rotation_zones(channel.q[0], accepted, movers_from_linkage_coordinates)
         refused = refused or bool(reason and np.array_equal(accepted, channel.q[0]) and np.any(target != accepted))
         self._set_target(accepted)
+        self._target_velocity = np.zeros(7)
+        if rate.any() and np.array_equal(accepted, target):
+            ahead = to_linkage_coordinates(request + _RATE_PROBE_S * rate, mode, sim.scene.z_m)
+            self._target_velocity = (ahead - target) / _RATE_PROBE_S
         accepted_mode = bool(accepted[2] < 0.0 or (accepted[2] == 0.0 and mode))
         # A refused request falls back to the mode the target is in; without a request a switch under way goes on
         # being aimed for, even where this command's way stops short of the top height.
@@ -235,6 +256,11 @@ class MagBot:
         per_mover = np.linalg.norm(delta[:, :2], axis=1) + _YAW_WEIGHT_M_PER_RAD * np.abs(delta[:, 2])
         per_mover = tuple(per_mover.tolist())
         return CommandReport(strain, report.refused, report.mode_refused, strain, per_mover, report.reason)
+
+    def command_flight_altitudes(self, altitudes_m: np.ndarray) -> None:
+        """Fly its movers 1..3 at ``altitudes_m`` ``(3,)`` (m) above the tiles (see
+        :meth:`Simulation.command_flight_altitudes`): the paper lifts movers 1 and 2 to 3.5 mm to turn the fingers."""
+        self._sim.command_flight_altitudes(list(self.mover_indices), altitudes_m)
 
     def command_movers_unsafe(self, targets: np.ndarray) -> None:
         """Raw targets ``(3, 3)`` for its movers, not projected: they may pull the linkage apart (see

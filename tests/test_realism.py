@@ -175,3 +175,31 @@ def test_the_quick_payload_experiment_orders_the_payloads():
     # axes, play and noise leave a few grams to a few tens in the quick variant's 1 s hold.
     assert max(result[f"ideal/{mode}"]["lift_estimate_max_error_g"] for mode in ("default", "single_track")) < 1.0
     assert max(result[f"xplanar/{mode}"]["lift_estimate_max_error_g"] for mode in ("default", "single_track")) < 25.0
+
+
+def test_feeding_the_rate_forward_removes_most_of_a_streamed_circles_lag():
+    # A 0.1 m/s circle streamed pose by pose lags it by about a period's travel (2.5 mm); with the rate fed forward the
+    # set-point moves with the path.
+    radius_m, speed_m_s = 0.05, 0.1
+    rate = speed_m_s / radius_m
+
+    def pose(t):
+        return np.array([0.48 + radius_m * math.cos(rate * t), 0.36 + radius_m * math.sin(rate * t), *POSE[2:]])
+
+    errors = {}
+    for feedforward in (False, True):
+        sim = _sim(Realism(), tuple(pose(0.0)))
+        commanded, measured = experiments._track(sim, pose, 4.0, feedforward)
+        errors[feedforward] = 1000.0 * np.linalg.norm(measured[50:, :2] - commanded[50:, :2], axis=1).mean()
+    assert 1.5 < errors[False] < 4.0  # about 0.1 m/s x 25 ms
+    assert errors[True] < 0.3 * errors[False], errors
+
+
+def test_flight_altitudes_ramp_to_their_command_and_refuse_outside_the_range():
+    sim = _sim(Realism(low_level_pid=True))  # integral terms: no sag under the load that moves between the movers
+    sim.magbots[0].command_flight_altitudes([0.0035, 0.0035, 0.001])
+    _hold(sim, POSE, 25)  # 1 s: the 2.5 mm climb takes 0.25 s at 10 mm/s
+    np.testing.assert_allclose(sim.magbots[0].mover_poses()[:, 2], [0.0035, 0.0035, 0.001], atol=1e-4)
+    with pytest.raises(ValueError, match="flight altitudes must lie in"):
+        sim.movers[0].command_altitude(0.02)
+    np.testing.assert_allclose(sim.flight_altitudes()[:3], [0.0035, 0.0035, 0.001])

@@ -154,8 +154,11 @@ def _integrate(kind, q, v, v_next, constants, period_s, lower, upper, q_sub, mov
 
 @numba.njit(cache=True)
 def _plan_kernel(kind, q, v, target, constants, limits, period_s, lower, upper, jacobians, bends,
-                 q_sub, v_next, movers):  # fmt: skip
-    """Compiled body of :func:`plan_period`; updates ``jacobians`` and ``bends`` to the end of the period."""
+                 q_sub, v_next, movers, target_velocity):  # fmt: skip
+    """Compiled body of :func:`plan_period`; updates ``jacobians`` and ``bends`` to the end of the period.
+
+    A target moving at ``target_velocity`` (C, D) is approached as a still one in the frame that moves with it: the
+    set-point closes in to arrive at the target's speed rather than to stop there (zero: an ordinary target)."""
     speed_limit, accel_limit, yaw_rate_limit, yaw_accel_limit = limits[0], limits[1], limits[2], limits[3]
     n_coords = q.shape[1]
     work = np.empty((4, max(movers.shape[2], 3), max(n_coords, 3)))
@@ -169,7 +172,7 @@ def _plan_kernel(kind, q, v, target, constants, limits, period_s, lower, upper, 
         distance, speed_now = math.sqrt(distance), math.sqrt(speed_now)
         for d in range(n_coords):
             direction[d] = (target[c, d] - q[c, d]) / distance if distance > 0.0 else 0.0
-            closing += v[c, d] * direction[d]
+            closing += (v[c, d] - target_velocity[c, d]) * direction[d]
         if speed_now == 0.0 and distance > 0.0:  # from rest the bend that matters is the one towards the target
             bends[c] = _local_map(kind, q[c], direction, constants, jacobian, work)
         planar, yaw = _largest_rates(jacobian, direction)  # mover motion per unit of channel distance
@@ -186,7 +189,7 @@ def _plan_kernel(kind, q, v, target, constants, limits, period_s, lower, upper, 
         speed = min(top, math.sqrt((braking * period_s) ** 2 + 2.0 * braking * room) - braking * period_s)
         # The rate change must respect the acceleration limits in mover terms.
         for d in range(n_coords):
-            change[d] = direction[d] * speed - v[c, d]
+            change[d] = direction[d] * speed + target_velocity[c, d] - v[c, d]
         planar_dv, yaw_dv = _largest_rates(jacobian, change)
         excess = max(planar_dv / (tangential * period_s), yaw_dv / (yaw_accel_limit * period_s), 1.0)
         for d in range(n_coords):
@@ -232,6 +235,7 @@ class Channels:
     constants: np.ndarray = field(default_factory=ik_constants)  # IK geometry numbers
     jacobians: np.ndarray | None = None  # (C, M, 3, D) at q, None until first computed
     bends: np.ndarray | None = None  # (C,)
+    target_velocity: np.ndarray | None = None  # (C, D) rates the targets move at (units/s); None: they stand still
 
     @property
     def n_movers(self) -> int:
@@ -260,9 +264,11 @@ def plan_period(
     q_sub = np.empty((n_substeps, c, n_coords))
     movers = np.empty((n_substeps + 1, c, m, 3))
     v_next = np.empty_like(channels.v)
+    target_velocity = channels.target_velocity if channels.target_velocity is not None else np.zeros_like(channels.q)
     _plan_kernel(
         int(channels.kind), channels.q, channels.v, channels.target, constants, limits.array,
         period_s, channels.lower, channels.upper, channels.jacobians, channels.bends, q_sub, v_next, movers,
+        target_velocity,
     )  # fmt: skip
     channels.q, channels.v = q_sub[-1].copy(), v_next
     return q_sub, movers[:, :, :3]

@@ -151,10 +151,11 @@ def _stop_kernel(kind, q, v, constants, limits, period_s, lower, upper, jacobian
     jacobians, bends = jacobians.copy(), bends.copy()
     q_sub, v_next = np.empty((n_samples, 1, n_coords)), np.empty((1, n_coords))
     movers = np.empty((n_samples + 1, 1, n_movers, 3))
+    still = np.zeros((1, n_coords))  # braking heads for a target that stands still
     radius = half * math.sqrt(2.0)
     for _ in range(max_periods):
         _plan_kernel(kind, q, v, target, constants, limits, period_s, lower, upper, jacobians, bends, q_sub, v_next,
-                     movers)  # fmt: skip
+                     movers, still)  # fmt: skip
         grow, sink = 0.0, 0.0  # largest move of a footprint point, and fall of the pads, between two samples
         lowest = _pads_lowest(q[0], constants, z_m, pad) if kind == 1 else 0.0
         for s in range(n_samples):

@@ -94,9 +94,10 @@ class RealismState:
             limit = yaw_torque_limit_nm(realism, data.qpos[self._gamma_qpos], self.temperature_k)
             model.jnt_actfrcrange[self._gamma_joints] = np.stack([-limit, limit], axis=1)
 
-    def fill_integral_controls(self, model: mujoco.MjModel, controls: np.ndarray, plan: np.ndarray, z_m: float):
-        """Controls of the integral actuators for a period's set-points ``plan`` ``(steps, n, 3)`` (x, y, yaw) into
-        ``controls`` ``(steps, nu)``: gear times the set-point (tilt set-points are 0)."""
+    def fill_integral_controls(self, model: mujoco.MjModel, controls: np.ndarray, plan: np.ndarray, z_m: np.ndarray):
+        """Controls of the integral actuators for a period's set-points ``plan`` ``(steps, n, 3)`` (x, y, yaw) and
+        flight altitudes ``z_m`` ``(steps, n)`` into ``controls`` ``(steps, nu)``: gear times the set-point (tilt
+        set-points are 0)."""
         if not self.realism.low_level_pid:
             return
         gear = model.actuator_gear[self._integrals, 0]  # (n, 6)

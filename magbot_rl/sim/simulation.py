@@ -52,6 +52,10 @@ _UNBOUNDED = np.full(3, np.inf)
 # The planned 1 ms set-points must keep this share of the workspace margin (the rest absorbs the small detours
 # the planner takes where a target changes direction).
 _PLAN_MARGIN_SHARE = 0.5
+# Flight altitudes a mover may be commanded to (m) and how fast it changes altitude (m/s): XPlanar movers fly a few
+# millimetres above the tiles (the paper uses 1 mm and 3.5 mm); the range's ends and the rate are assumptions.
+FLIGHT_ALTITUDE_RANGE_M = (0.0005, 0.004)
+ALTITUDE_RATE_M_S = 0.01
 ZONE_SAMPLES = 65  # points along a command's straight path at which realism's rotation zones are checked
 # What :meth:`Simulation.warnings` counts: MuJoCo's warnings by name, then the control periods that ended in a
 # non-finite state (NaN or inf in qpos, qvel or qacc; MuJoCo checks at each step's start, so a state gone bad in
@@ -241,6 +245,8 @@ class Simulation:
         for magbot, pose, mode in zip(self.magbots, poses, modes):
             magbot._reset(pose, bool(mode))
             magbot.braking_periods = 0
+        self._altitude_target = np.full(len(movers), self.scene.z_m)  # commanded flight altitude of each mover (m)
+        self._altitude = self._altitude_target.copy()  # its set-point
         self._unchecked_movers = np.zeros(len(movers), dtype=bool)  # free movers under raw (unsafe) commands
         self._mover_fallback = movers.copy()  # where each free mover brakes to when its way is not clear
         self._mover_q = movers.copy()
@@ -303,10 +309,11 @@ class Simulation:
     def _hold_controls(self) -> None:
         act, controls = self._index.mover_actuator, self._ctrl[0]
         controls[:, act[:, [0, 1, 5]]] = self._mover_q
-        controls[:, act[:, 2]] = self.scene.z_m  # flight altitude and level movers never change
-        controls[:, act[:, 3]] = controls[:, act[:, 4]] = 0.0
+        controls[:, act[:, 2]] = self._altitude
+        controls[:, act[:, 3]] = controls[:, act[:, 4]] = 0.0  # level movers: nothing tilts them on purpose
         held = np.broadcast_to(self._mover_q, (self.steps_per_period, *self._mover_q.shape))
-        self._realism.fill_integral_controls(self.model, controls, held, self.scene.z_m)
+        altitudes = np.broadcast_to(self._altitude, (self.steps_per_period, len(self._altitude)))
+        self._realism.fill_integral_controls(self.model, controls, held, altitudes)
         self.data.ctrl[:] = controls[0]
 
     def _period_checks(self, kind: int, start: np.ndarray, start_movers: np.ndarray, constants: np.ndarray) -> tuple:
@@ -409,6 +416,8 @@ class Simulation:
         if braking.any():
             channels.q, channels.v, channels.jacobians, channels.bends = saved
             channels.target[braking] = fallback[braking]
+            if channels.target_velocity is not None:
+                channels.target_velocity[braking] = 0.0  # braking stops at the fallback
             movers = plan_period(channels, *arguments)[1]
         return movers, bool(braking.any())
 
@@ -418,8 +427,39 @@ class Simulation:
         self._realism.offset(reference)  # where the tiles really put the movers commanded to the plan
         planar = reference + self._index.planar_yaw_feedforward_s * velocity
         controls[:, self._index.planar_yaw_actuators] = planar.reshape(self.steps_per_period, -1)
-        self._realism.fill_integral_controls(self.model, controls, reference, self.scene.z_m)
+        altitudes = self._altitude_steps()
+        controls[:, self._index.mover_actuator[:, 2]] = altitudes
+        self._realism.fill_integral_controls(self.model, controls, reference, altitudes)
         self._realism.delay(controls)
+
+    def _altitude_steps(self) -> np.ndarray:
+        """Flight-altitude set-points of every physics step of the period ``(steps, n_movers)``: each mover's ramps
+        towards its commanded altitude at :data:`ALTITUDE_RATE_M_S`."""
+        dt, steps = self.model.opt.timestep, self.steps_per_period
+        offsets = np.clip(
+            self._altitude_target - self._altitude, -ALTITUDE_RATE_M_S * dt * steps, ALTITUDE_RATE_M_S * dt * steps
+        )
+        ramp = self._altitude + np.outer(np.arange(1, steps + 1) / steps, offsets)
+        self._altitude = ramp[-1].copy()
+        return ramp
+
+    def command_flight_altitudes(self, movers: list[int], altitudes_m: np.ndarray) -> None:
+        """Fly ``movers`` (indices) at ``altitudes_m`` (m) above the tiles from the next period on, changing at
+        :data:`ALTITUDE_RATE_M_S`. The IK keeps the scene's altitude ``z_m``: a MagBot whose movers fly at different
+        heights tilts a little (the paper lifts movers 1 and 2 to 3.5 mm so that mover 3 can turn the fingers).
+        ``ValueError``, changing nothing, for an unknown mover or an altitude outside
+        :data:`FLIGHT_ALTITUDE_RANGE_M`."""
+        indices = [self._require_index(k, self.scene.n_movers, "mover") for k in movers]
+        altitudes = np.broadcast_to(np.asarray(altitudes_m, dtype=float), (len(indices),))
+        require_finite(altitudes, "altitudes_m", tuple(f"mover{k}" for k in indices))
+        low, high = FLIGHT_ALTITUDE_RANGE_M
+        if ((altitudes < low) | (altitudes > high)).any():
+            raise ValueError(f"flight altitudes must lie in [{low}, {high}] m, got {altitudes.tolist()}")
+        self._altitude_target[indices] = altitudes
+
+    def flight_altitudes(self) -> np.ndarray:
+        """Commanded flight altitude of every mover ``(n_movers,)`` (m)."""
+        return self._altitude_target.copy()
 
     def step(self, n_periods: int = 1) -> Collisions:
         """Advance ``n_periods`` control periods; returns (and keeps in :attr:`last_collisions`) what collided.
