@@ -1,8 +1,9 @@
 """The paper's experiments in simulation, for the ideal model and the XPlanar realism mode side by side.
 
-``python -m magbot_rl.experiments NAME [--quick] [--out DIR]`` runs one (``accuracy``, ``oscillation``,
-``payload``, ``pick_place``) and writes ``NAME.json`` and ``NAME.png`` under ``docs/experiments/`` (``--quick``:
-a short variant, the one the tests run, written as ``NAME_quick.*``). The paper's figures come from SPEC section 6.
+``python -m magbot_rl.experiments NAME [--quick] [--out DIR]`` runs one (``accuracy``, ``docking``,
+``oscillation``, ``payload``, ``pick_place``) and writes ``NAME.json`` and ``NAME.png`` under
+``docs/experiments/`` (``--quick``: a short variant, the one the tests run, written as ``NAME_quick.*``). The
+paper's figures come from SPEC section 6.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import numpy as np
 
 from magbot_rl.model.kinematics import check_workspace, inverse_kinematics
 from magbot_rl.model.realism import Realism
-from magbot_rl.model.scene import CubeConfig, MagBotConfig, SceneConfig
+from magbot_rl.model.scene import CubeConfig, DockingStationConfig, MagBotConfig, SceneConfig
 from magbot_rl.sim.simulation import Simulation
 
 OUT_DIR = Path(__file__).resolve().parent.parent / "docs" / "experiments"
@@ -251,8 +252,17 @@ def _dominant_frequency(signal: np.ndarray, step_s: float) -> float:
     return float(frequencies[1:][np.argmax(spectrum[1:])])
 
 
-def _held_wrenches(pose: np.ndarray, mode: bool, payload_kg: float, realism: Realism, seconds: float) -> np.ndarray:
-    """Mean mover wrenches ``(3, 6)`` over the last half of ``seconds`` held still with a payload in the gripper."""
+def _movers_on_tiles(sim: Simulation) -> int:
+    """How many contacts between a mover and a tile there are now: a mover that leans on the tiles passes part of
+    its load to them, outside its wrenches."""
+    model, data = sim.model, sim.data
+    names = [(model.geom(c.geom1).name, model.geom(c.geom2).name) for c in data.contact[: data.ncon]]
+    return sum(1 for pair in names if any(n.startswith("tile") for n in pair) and any("/shell" in n for n in pair))
+
+
+def _held_wrenches(pose: np.ndarray, mode: bool, payload_kg: float, realism: Realism, seconds: float):
+    """Mean mover wrenches ``(3, 6)`` over the last half of ``seconds`` held still with a payload in the gripper, and
+    the mover-tile contacts at the end (:func:`_movers_on_tiles`)."""
     cube = CubeConfig(position_m=(0.1, 0.1, 0.008), mass_kg=max(payload_kg, 1e-6))  # "0 g": a weightless cube
     sim = Simulation(_scene(pose, mode, realism, cubes=(cube,)), seed=0)
     sim.grip_cube()
@@ -262,7 +272,7 @@ def _held_wrenches(pose: np.ndarray, mode: bool, payload_kg: float, realism: Rea
         sim.step()
         if period * sim.control_period_s >= seconds / 2:
             wrenches.append(sim.magbots[0].mover_wrenches())
-    return np.mean(wrenches, axis=0)
+    return np.mean(wrenches, axis=0), _movers_on_tiles(sim)
 
 
 def _pca_projection(features: np.ndarray) -> np.ndarray:
@@ -286,10 +296,10 @@ def payload(quick: bool = False) -> dict:
     for realism_name, realism in _realisms(quick).items():
         for mode_name, mode in MODES.items():
             measured = poses if not quick else {"paper": poses["paper"]}
-            held = {
-                name: np.array([_held_wrenches(np.array(p), mode, g / 1000.0, realism, seconds) for g in payloads_g])
-                for name, p in measured.items()
-            }
+            runs = {name: [_held_wrenches(np.array(p), mode, g / 1000.0, realism, seconds) for g in payloads_g]
+                    for name, p in measured.items()}  # fmt: skip
+            held = {name: np.array([wrench for wrench, _ in rows]) for name, rows in runs.items()}
+            on_tiles = {name: [contacts for _, contacts in rows] for name, rows in runs.items()}
             paper = held["paper"]
             features = paper[:, 0] - paper[:, 1] if not mode else paper.mean(axis=1)
             scores = _pca_projection(features)
@@ -299,6 +309,7 @@ def payload(quick: bool = False) -> dict:
             result["runs"][f"{realism_name}/{mode_name}"] = {
                 "pca_scores": scores.tolist(), "pca_ascending": bool(np.all(np.diff(scores) > 0)),
                 "lift_estimate_g": estimates, "lift_estimate_max_error_g": float(max(errors)),
+                "mover_tile_contacts": on_tiles,
             }  # fmt: skip
             _progress(f"payload {realism_name} {mode_name}", result["runs"][f"{realism_name}/{mode_name}"])
     return result
@@ -339,7 +350,92 @@ def pick_place(quick: bool = False) -> dict:
     return result
 
 
-EXPERIMENTS = {"accuracy": accuracy, "oscillation": oscillation, "payload": payload, "pick_place": pick_place}
+# Docking, on a 5 x 4 layout (the 4 x 3 leaves no room to park three movers beside a docked MagBot): the station's
+# pose, the parking spots of legs 1, 2 and 3's movers in a row along the top, and the lane between them and the
+# legs, which keeps 180 mm from both (footprints are 155 mm squares).
+DOCKING_LAYOUT = (5, 4)
+STATION_POSE = (0.60, 0.48, 0.39, 0.0, 0.0, 0.0, 0.0)
+PARKING_XY_M = ((0.24, 0.84), (0.96, 0.84), (0.60, 0.84))
+LANE_Y_M = 0.66
+
+
+def _drive(sim: Simulation, mover: int, waypoints: list, seconds_each: float = 1.0) -> bool:
+    """Drive a free mover through (x, y) ``waypoints`` with its yaw kept; whether it collided on the way."""
+    collided = False
+    for x, y in waypoints:
+        yaw = sim.movers[mover].setpoint()[2]
+        sim.movers[mover].command(np.array([x, y, yaw]))
+        collided |= bool(sim.step(int(round(seconds_each / sim.control_period_s))))
+    return collided
+
+
+def docking(quick: bool = False) -> dict:
+    """Drop-offs and pick-ups at a docking station (``magbot_rl/assets/docking_cradle.xml``), the paper's 15 and 15:
+    the MagBot parks, its movers drive to parking spots, and come back in another order each time (the six orders
+    of the three movers in turn: roles switch, as the paper's second pin allows). A drop-off counts where the
+    station takes the MagBot and holds it within 1 mm and 1 deg while the movers leave; a pick-up where the movers
+    take it back and it then reaches a pose 50 mm away, fingers 8 mm open, within 1 mm. Any collision fails both."""
+    from itertools import permutations
+
+    from magbot_rl.model.layout import TileLayout
+
+    cycles = 3 if quick else 15
+    scene = SceneConfig(layout=TileLayout.grid(*DOCKING_LAYOUT), magbots=(MagBotConfig(STATION_POSE),),
+                        docking_stations=(DockingStationConfig(STATION_POSE),))  # fmt: skip
+    sim = Simulation(scene, seed=0)
+    magbot, rest = sim.magbots[0], np.array(STATION_POSE)
+    away = rest + np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.008])
+    cradles = [tuple(xy) for xy in inverse_kinematics(rest, sim.scene.z_m, False)[:, :2].tolist()]
+    orders = list(permutations(range(3)))  # which parking spot serves legs 1, 2, 3
+    result = {"cycles": cycles, "drop_offs": 0, "pick_ups": 0, "failures": [], "movers_on_legs": []}
+    _track(sim, lambda t: rest, 0.4)
+    for cycle in range(cycles):
+        try:
+            sim.dock(0)
+        except ValueError as error:
+            result["failures"].append(f"cycle {cycle} drop-off: {error}")
+            break
+        legs = list(magbot.mover_indices)  # the mover on each leg now
+        collided = False
+        for leg in (2, 0, 1):
+            (x, y), (px, py) = cradles[leg], PARKING_XY_M[leg]
+            collided |= _drive(sim, legs[leg], [(x, LANE_Y_M), (px, LANE_Y_M), (px, py)])
+        held = magbot.gripper_pose() - rest
+        if not collided and np.abs(held[:3]).max() < 1e-3 and np.degrees(np.abs(held[3:6])).max() < 1.0:
+            result["drop_offs"] += 1
+        else:
+            result["failures"].append(f"cycle {cycle} drop-off: moved {held.round(5).tolist()}, collided {collided}")
+        order = orders[cycle % len(orders)]
+        new = [legs[order[leg]] for leg in range(3)]  # parking spot order[leg] held leg order[leg]'s mover
+        collided = False
+        for leg in (2, 0, 1):
+            (x, y), (px, _) = cradles[leg], PARKING_XY_M[order[leg]]
+            collided |= _drive(sim, new[leg], [(px, LANE_Y_M), (x, LANE_Y_M), (x, y)])
+        sim.step(5)
+        try:
+            sim.undock(0, tuple(new))
+        except ValueError as error:
+            result["failures"].append(f"cycle {cycle} pick-up: {error}")
+            break
+        _, measured = _track(sim, lambda t: away, 2.0)
+        reached = np.abs(measured[-1] - away)
+        _track(sim, lambda t: rest, 2.0)
+        collided |= sim.warnings() != {}
+        if not collided and reached[:3].max() < 1e-3 and reached[6] < 1e-3:
+            result["pick_ups"] += 1
+        else:
+            result["failures"].append(f"cycle {cycle} pick-up: off by {reached.round(5).tolist()}, collided {collided}")
+        result["movers_on_legs"].append([int(k) for k in new])
+        _progress(f"docking cycle {cycle}", {"movers_on_legs": new, "drop_offs": result["drop_offs"],
+                                             "pick_ups": result["pick_ups"]})  # fmt: skip
+    result["drop_off_success"] = result["drop_offs"] / cycles
+    result["pick_up_success"] = result["pick_ups"] / cycles
+    return result
+
+
+EXPERIMENTS = {
+    "accuracy": accuracy, "docking": docking, "oscillation": oscillation, "payload": payload, "pick_place": pick_place,
+}  # fmt: skip
 
 
 def plot(name: str, result: dict, path: Path) -> None:
@@ -382,12 +478,16 @@ def plot(name: str, result: dict, path: Path) -> None:
                 panel.plot(result["payloads_g"], run["pca_scores"], marker="o", label=key)
             panel.set_xlabel("payload (g)")
             panel.set_ylabel("first PCA score of the mean wrenches")
+        elif name == "docking":
+            panel.bar(["drop-offs", "pick-ups"], [result["drop_offs"], result["pick_ups"]])
+            panel.axhline(result["cycles"], color="k", linestyle="--", label=f"{result['cycles']} tried")
+            panel.set_ylabel("successful")
         else:
             names = list(result["runs"])
             times = [result["runs"][n]["time_per_success_s"] or 0.0 for n in names]
             panel.bar(names + ["paper"], times + [result["paper_s"]])
             panel.set_ylabel("simulated s per success")
-        panel.legend() if name == "payload" else None
+        panel.legend() if name in ("payload", "docking") else None
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)

@@ -94,10 +94,10 @@ class Mover:
     def command(self, target: np.ndarray) -> CommandReport:
         """Send a free mover towards ``target`` (x, y, gamma) ``(3,)``, shortened so that its footprint (with the
         simulation's workspace margin) stays on the tiles along the whole way."""
-        if self.owner is not None:
+        if self.owner is not None and self._sim.magbots[self.owner].docked is None:
             raise ValueError(
                 f"mover {self.index} carries MagBot {self.owner}: command it through sim.magbots[{self.owner}] "
-                "(command_movers projects the three movers onto the linkage)"
+                "(command_movers projects the three movers onto the linkage), or dock the MagBot first"
             )
         target = require_finite(target, "target", MOVER_FIELDS).reshape(3)
         sim, channels = self._sim, self._sim._mover_channels
@@ -133,6 +133,7 @@ class MagBot:
         self.mover_indices = (3 * index, 3 * index + 1, 3 * index + 2)
         self._rows = slice(3 * index, 3 * index + 3)
         self.braking_periods = 0  # periods since the start in which it braked instead of heading for its target
+        self.docked: int | None = None  # the docking station it is parked at, if any
 
     @property
     def movers(self) -> tuple[Mover, Mover, Mover]:
@@ -151,6 +152,24 @@ class MagBot:
         self._mode = bool(single_track)  # mode of the target
         self._raw = False  # driven by raw mover commands
         self._target_velocity = np.zeros(7)  # linkage-coordinate rates of the target, for the next period only
+
+    def _dock(self, station: int) -> None:
+        """Parked: its movers are free (their own channels plan them) until :meth:`_undock`."""
+        self.docked, self._raw = station, True
+
+    def _undock(self, movers: tuple[int, int, int], pose: np.ndarray, single_track: bool) -> None:
+        """Carried again, by ``movers`` for legs 1..3 (an order of its own), from ``pose``."""
+        self.mover_indices = tuple(movers)
+        own = tuple(range(3 * self.index, 3 * self.index + 3))
+        self._rows = slice(3 * self.index, 3 * self.index + 3) if self.mover_indices == own else np.array(movers)
+        self.docked = None
+        self._reset(pose, single_track)
+
+    def _restore_movers(self) -> None:
+        """Its movers as built (at a simulation reset)."""
+        self.mover_indices = (3 * self.index, 3 * self.index + 1, 3 * self.index + 2)
+        self._rows = slice(3 * self.index, 3 * self.index + 3)
+        self.docked = None
 
     def _set_target(self, coords: np.ndarray) -> None:
         """Accept a command (linkage coordinates); the pose and movers it stands for are worked out once."""

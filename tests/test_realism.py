@@ -203,3 +203,33 @@ def test_flight_altitudes_ramp_to_their_command_and_refuse_outside_the_range():
     with pytest.raises(ValueError, match="flight altitudes must lie in"):
         sim.movers[0].command_altitude(0.02)
     np.testing.assert_allclose(sim.flight_altitudes()[:3], [0.0035, 0.0035, 0.001])
+
+
+def test_docking_drops_off_and_picks_up_with_roles_switched():
+    result = experiments.docking(quick=True)
+    assert result["drop_offs"] == result["pick_ups"] == 3, result["failures"]
+    assert result["movers_on_legs"][1] != result["movers_on_legs"][0]  # the movers changed legs
+
+
+def test_docking_refuses_what_is_not_aligned_and_a_reset_undoes_it():
+    from magbot_rl.model.scene import DockingStationConfig
+
+    station = DockingStationConfig(POSE[:6] + (0.0,))
+    sim = Simulation(SceneConfig(magbots=(MagBotConfig((0.40, 0.36, 0.39, 0, 0, 0, 0.0)),), docking_stations=(station,)))
+    with pytest.raises(ValueError, match="from station 0's cradle"):
+        sim.dock(0)  # the MagBot stands 80 mm away from the station
+    with pytest.raises(ValueError, match="not docked"):
+        sim.undock(0)
+    _hold(sim, station.pose, 50)
+    sim.dock(0)
+    with pytest.raises(ValueError, match="an order of MagBot 0's movers"):
+        sim.undock(0, (0, 1, 1))
+    with pytest.raises(ValueError, match="carries MagBot"):
+        Simulation(SceneConfig()).movers[0].command(np.zeros(3))  # an undocked MagBot's mover
+    sim.movers[0].command(sim.movers[0].setpoint() + np.array([0.0, 0.1, 0.0]))
+    sim.step(25)
+    with pytest.raises(ValueError, match="mover 1 is"):
+        sim.undock(0)  # mover 0 left its leg
+    sim.reset(seed=0)
+    assert sim.magbots[0].docked is None and sim.magbots[0].mover_indices == (0, 1, 2)
+    np.testing.assert_allclose(_hold(sim, (0.45, 0.36, 0.39, 0, 0, 0, 0.0), 50)[0], 0.45, atol=1e-3)

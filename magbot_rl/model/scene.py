@@ -152,6 +152,30 @@ class PedestalConfig:
 
 
 @dataclass(frozen=True)
+class DockingStationConfig:
+    """A docking station: where the MagBot of ``magbot`` is parked, given as its gripper pose (x, y, z, alpha,
+    beta, gamma, f in m/rad) and mode there; the station's three cradles stand where its movers are at that pose."""
+
+    pose: tuple[float, ...] = (0.48, 0.36, 0.39, 0.0, 0.0, 0.0, 0.0)
+    single_track: bool = False
+    magbot: int = 0
+
+    def __post_init__(self) -> None:
+        require_finite(self.pose, "DockingStationConfig.pose", POSE_FIELDS)
+        require_parameters(single_track=self.single_track)
+
+
+def docking_weld(station: int, leg: int) -> str:
+    """Name of the weld that holds a docked MagBot's leg ``leg`` (1..3) in its station's cradle."""
+    return f"station{station}/hold{leg}"
+
+
+def bearing_weld(magbot: int, leg: int) -> str:
+    """Name of the weld that closes a MagBot's leg ``leg`` (1..3) on the mover that carries it."""
+    return f"magbot{magbot}/bearing{leg}"
+
+
+@dataclass(frozen=True)
 class SceneConfig:
     """What a scene holds. Free movers are (x, y, gamma) starts in m/rad."""
 
@@ -160,6 +184,7 @@ class SceneConfig:
     free_movers: tuple[tuple[float, float, float], ...] = ()
     cubes: tuple[CubeConfig, ...] = ()
     pedestals: tuple[PedestalConfig, ...] = ()
+    docking_stations: tuple[DockingStationConfig, ...] = ()
     z_m: float = MOVER.z_m  # mover flight altitude (m)
     # Yaw torque limit of every mover (N m). An assumption: the paper names the real mover's yaw torque as the
     # bottleneck of beta and the fingers but gives no figure; 5 N m is what the model's yaw servo is built with.
@@ -182,6 +207,12 @@ class SceneConfig:
         require_mover_starts(self.layout, self.initial_movers())
         for index, cube in enumerate(self.cubes):
             require_on_layout(self.layout, cube.position_m, f"cubes[{index}].position_m")
+        for index, station in enumerate(self.docking_stations):
+            if not 0 <= station.magbot < len(self.magbots):
+                raise ValueError(f"docking_stations[{index}].magbot must name one of the {len(self.magbots)} MagBots")
+            flags = int(check_workspace(np.array(station.pose), station.single_track, self.layout, self.z_m))
+            if flags:
+                raise ValueError(f"docking_stations[{index}].pose {station.pose} breaks {describe_limits(flags)}")
         for index, pedestal in enumerate(self.pedestals):
             centre = (*pedestal.centre_xy_m, 0.0)
             require_on_layout(self.layout, centre, f"pedestals[{index}].centre_xy_m (z 0)", pedestal.half_size_m)
@@ -354,7 +385,7 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
         spec.attach(magbot_spec.copy(), prefix=f"magbot{b}/", frame=spec.worldbody.add_frame())
         for leg in range(3):
             spec.add_equality(
-                name=f"magbot{b}/bearing{leg + 1}",
+                name=bearing_weld(b, leg + 1),
                 type=mujoco.mjtEq.mjEQ_WELD,
                 objtype=mujoco.mjtObj.mjOBJ_SITE,
                 name1=f"magbot{b}/gear{leg + 1}",
@@ -364,6 +395,23 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
             )
 
     _add_realism(spec, config)
+
+    cradle_spec = mujoco.MjSpec.from_file(str(ASSETS / "docking_cradle.xml"))
+    for s_index, station in enumerate(config.docking_stations):
+        movers = inverse_kinematics(np.array(station.pose), config.z_m, station.single_track)
+        for leg, (x, y, yaw) in enumerate(movers.tolist(), start=1):
+            frame = spec.worldbody.add_frame(pos=[x, y, config.z_m], quat=[np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+            spec.attach(cradle_spec.copy(), prefix=f"station{s_index}/cradle{leg}/", frame=frame)
+            spec.add_equality(
+                name=docking_weld(s_index, leg),
+                type=mujoco.mjtEq.mjEQ_WELD,
+                objtype=mujoco.mjtObj.mjOBJ_SITE,
+                name1=f"magbot{station.magbot}/gear{leg}",
+                name2=f"station{s_index}/cradle{leg}/hold",
+                active=False,
+                solref=[0.002, 1.0],
+                solimp=[0.99, 0.999, 0.001, 0.5, 2.0],
+            )
 
     cube_spec = mujoco.MjSpec.from_file(str(ASSETS / "cube.xml"))
     for c, cube in enumerate(config.cubes):

@@ -33,6 +33,8 @@ from magbot_rl.model.kinematics import (
 from magbot_rl.model.realism import first_zone_violation
 from magbot_rl.model.scene import (
     CUBE_HALF_SIZE_M,
+    bearing_weld,
+    docking_weld,
     MOVER_JOINTS,
     SceneConfig,
     build_model,
@@ -170,6 +172,8 @@ class Simulation:
         )
         self.rng = np.random.default_rng(seed)
         self._realism = RealismState(self.model, self.scene, seed)
+        self._eq_obj2id = self.model.eq_obj2id.copy()  # the welds as built: each leg on its own mover
+        self._eq_active0 = self.model.eq_active0.copy()
         self._warning_counts = np.zeros(len(WARNING_NAMES), dtype=np.int64)
         self._attach()
         self._cube_xyz = np.add.outer(np.array(self._index.cube_qpos, dtype=int), np.arange(3)).reshape(-1, 3)
@@ -227,6 +231,8 @@ class Simulation:
         self.rng = rng
         modes = [m.single_track for m in self.scene.magbots]
         self._realism.reset(self.model, seed)
+        self.model.eq_obj2id[:] = self._eq_obj2id  # docking's weld changes undone
+        self.model.eq_active0[:] = self._eq_active0
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[:] = qpos
         self._warning_counts[:] = 0
@@ -243,6 +249,7 @@ class Simulation:
             bends=np.zeros(len(movers)),
         )  # a mover's map is the identity: its Jacobian is the unit matrix, its bend 0, wherever it is
         for magbot, pose, mode in zip(self.magbots, poses, modes):
+            magbot._restore_movers()
             magbot._reset(pose, bool(mode))
             magbot.braking_periods = 0
         self._altitude_target = np.full(len(movers), self.scene.z_m)  # commanded flight altitude of each mover (m)
@@ -358,6 +365,84 @@ class Simulation:
         )
         return path[sample - 1].copy(), reason
 
+    # ------------------------------------------------------------------ docking
+    def dock(self, station: int = 0) -> None:
+        """Drop a MagBot off at docking station ``station``: its legs' welds change hands from its movers to the
+        station's cradles, and its movers become free (``sim.movers[k].command`` drives them) until :meth:`undock`.
+
+        ``ValueError``, changing nothing, unless the MagBot is at rest with every gear frame within 1 mm and 1 deg
+        of its cradle."""
+        config = self.scene.docking_stations[self._require_index(station, len(self.scene.docking_stations), "station")]
+        magbot = self.magbots[config.magbot]
+        if magbot.docked is not None:
+            raise ValueError(f"MagBot {magbot.index} is already docked at station {magbot.docked}")
+        cradles = [self.model.site(f"station{station}/cradle{leg}/hold").id for leg in (1, 2, 3)]
+        gears = [self.model.site(f"magbot{magbot.index}/gear{leg}").id for leg in (1, 2, 3)]
+        self._require_aligned(gears, cradles, "its leg", f"station {station}'s cradle")
+        if np.abs(magbot.mover_velocities()).max() > 1e-3:
+            raise ValueError(f"MagBot {magbot.index} must be at rest to dock (mover speed under 1 mm/s)")
+        self._switch_welds(off=[bearing_weld(magbot.index, leg) for leg in (1, 2, 3)],
+                           on=[docking_weld(station, leg) for leg in (1, 2, 3)])  # fmt: skip
+        magbot._dock(station)
+        channels = self._mover_channels
+        rows = np.array(magbot.mover_indices)
+        channels.q[rows], channels.v[rows] = self._mover_q[rows], 0.0
+        channels.target[rows] = self._mover_q[rows]
+        self._mover_fallback[rows] = self._mover_q[rows]
+
+    def undock(self, station: int = 0, movers: tuple[int, int, int] | None = None) -> None:
+        """Pick a docked MagBot up again with ``movers`` (mover indices for legs 1..3; default: the ones it had), any
+        order of its own three: roles switch as the paper's second pin allows. Each must stand still under its
+        leg's cradle (within 1 mm and 1 deg, the yaw modulo a turn); the welds change hands back, each mover's yaw
+        count is set to the turn the IK expects for its leg (a relabelling: the same orientation), and the MagBot
+        takes gripper commands again from the station's pose. ``ValueError``, changing nothing, otherwise."""
+        config = self.scene.docking_stations[self._require_index(station, len(self.scene.docking_stations), "station")]
+        magbot = self.magbots[config.magbot]
+        if magbot.docked != station:
+            raise ValueError(f"MagBot {magbot.index} is not docked at station {station}")
+        own = sorted(3 * magbot.index + leg for leg in range(3))
+        chosen = tuple(int(k) for k in (movers if movers is not None else magbot.mover_indices))
+        if sorted(chosen) != own:
+            raise ValueError(f"movers must be an order of MagBot {magbot.index}'s movers {own}, got {movers!r}")
+        cradles = [self.model.site(f"station{station}/cradle{leg}/hold").id for leg in (1, 2, 3)]
+        frames = [self.model.site(f"mover{k}/frame").id for k in chosen]
+        self._require_aligned(frames, cradles, "mover", f"station {station}'s cradle")
+        if np.abs(self.data.qvel[self._index.mover_dof[list(chosen)]]).max() > 1e-3:
+            raise ValueError("the movers must stand still under the cradles to pick the MagBot up")
+        for leg, k in enumerate(chosen, start=1):
+            self.model.eq_obj2id[self.model.equality(bearing_weld(magbot.index, leg)).id] = frames[leg - 1]
+        self._switch_welds(off=[docking_weld(station, leg) for leg in (1, 2, 3)],
+                           on=[bearing_weld(magbot.index, leg) for leg in (1, 2, 3)])  # fmt: skip
+        expected = inverse_kinematics(np.array(config.pose), self.scene.z_m, config.single_track)[:, 2]
+        channels = self._mover_channels
+        for k, yaw in zip(chosen, expected):
+            turns = 2 * np.pi * np.round((yaw - self._mover_q[k, 2]) / (2 * np.pi))
+            self.data.qpos[self._index.mover_qpos[k, 5]] += turns
+            for array in (self._mover_q, channels.q, channels.target, self._mover_fallback):
+                array[k, 2] += turns
+        magbot._undock(chosen, np.array(config.pose), config.single_track)
+        self._hold_controls()
+        mujoco.mj_forward(self.model, self.data)
+        self._measured.clear()
+
+    def _require_aligned(self, sites: list[int], targets: list[int], what: str, where: str) -> None:
+        for i, (site, target) in enumerate(zip(sites, targets), start=1):
+            offset = self.data.site_xpos[site] - self.data.site_xpos[target]
+            relative = self.data.site_xmat[target].reshape(3, 3).T @ self.data.site_xmat[site].reshape(3, 3)
+            angle = np.degrees(np.arccos(np.clip((np.trace(relative) - 1) / 2, -1.0, 1.0)))
+            if np.linalg.norm(offset[:2]) > 1e-3 or abs(offset[2]) > 2e-3 or angle > 1.0:
+                raise ValueError(
+                    f"{what} {i} is {1000 * np.linalg.norm(offset):.1f} mm and {angle:.1f} deg from {where} {i}; "
+                    "allowed: 1 mm across, 2 mm in height and 1 deg"
+                )
+
+    def _switch_welds(self, off: list[str], on: list[str]) -> None:
+        # In the data and in the model's defaults: mujoco.rollout starts each period from the model's eq_active0.
+        for active, names in ((0, off), (1, on)):
+            for name in names:
+                self.data.eq_active[self.model.equality(name).id] = active
+                self.model.eq_active0[self.model.equality(name).id] = active
+
     # ------------------------------------------------------------------ stepping
     def _plan(self) -> np.ndarray:
         """Mover set-points for this period, start and every step: ``(steps + 1, n_movers, 3)``."""
@@ -389,7 +474,10 @@ class Simulation:
             channels.upper, channels.constants, channels.jacobians[index], channels.bends[index],
         )  # fmt: skip
         fallback = self._mover_fallback[index]
-        checked = (index >= 3 * len(self.magbots)) & ~self._unchecked_movers[index]
+        free = index >= 3 * len(self.magbots)
+        for magbot in self.magbots:  # a docked MagBot's movers are free movers until it is picked up
+            free |= np.isin(index, magbot.mover_indices) & (magbot.docked is not None)
+        checked = free & ~self._unchecked_movers[index]
         movers, _ = self._plan_checked(part, fallback, checked)
         self._mover_fallback[index] = fallback
         channels.q[index], channels.v[index] = part.q, part.v
