@@ -215,7 +215,8 @@ def test_docking_refuses_what_is_not_aligned_and_a_reset_undoes_it():
     from magbot_rl.model.scene import DockingStationConfig
 
     station = DockingStationConfig(POSE[:6] + (0.0,))
-    sim = Simulation(SceneConfig(magbots=(MagBotConfig((0.40, 0.36, 0.39, 0, 0, 0, 0.0)),), docking_stations=(station,)))
+    away = MagBotConfig((0.40, 0.36, 0.39, 0, 0, 0, 0.0))
+    sim = Simulation(SceneConfig(magbots=(away,), docking_stations=(station,)))
     with pytest.raises(ValueError, match="from station 0's cradle"):
         sim.dock(0)  # the MagBot stands 80 mm away from the station
     with pytest.raises(ValueError, match="not docked"):

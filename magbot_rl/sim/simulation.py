@@ -33,11 +33,11 @@ from magbot_rl.model.kinematics import (
 from magbot_rl.model.realism import first_zone_violation
 from magbot_rl.model.scene import (
     CUBE_HALF_SIZE_M,
-    bearing_weld,
-    docking_weld,
     MOVER_JOINTS,
     SceneConfig,
+    bearing_weld,
     build_model,
+    docking_weld,
     layout_bounds,
     magbot_joint_positions,
     require_mover_starts,
@@ -409,8 +409,8 @@ class Simulation:
         self._require_aligned(frames, cradles, "mover", f"station {station}'s cradle")
         if np.abs(self.data.qvel[self._index.mover_dof[list(chosen)]]).max() > 1e-3:
             raise ValueError("the movers must stand still under the cradles to pick the MagBot up")
-        for leg, k in enumerate(chosen, start=1):
-            self.model.eq_obj2id[self.model.equality(bearing_weld(magbot.index, leg)).id] = frames[leg - 1]
+        for leg, frame in enumerate(frames, start=1):
+            self.model.eq_obj2id[self.model.equality(bearing_weld(magbot.index, leg)).id] = frame
         self._switch_welds(off=[docking_weld(station, leg) for leg in (1, 2, 3)],
                            on=[bearing_weld(magbot.index, leg) for leg in (1, 2, 3)])  # fmt: skip
         expected = inverse_kinematics(np.array(config.pose), self.scene.z_m, config.single_track)[:, 2]
