@@ -58,14 +58,17 @@ def _scene(pose: tuple, single_track: bool, realism: Realism, **fields) -> Scene
     return SceneConfig(magbots=(MagBotConfig(tuple(pose), single_track),), realism=realism, **fields)
 
 
-def _zones_at(pose: np.ndarray, single_track: bool, realism: Realism, radius_m: float) -> Realism:
-    """``realism`` with its rotation zones where the movers of ``pose`` stand (tile-relative): the paper ran the
-    sweeps that turn movers where its tiles allowed full turns."""
+def _zones_for(poses: np.ndarray, single_track: bool, realism: Realism) -> Realism:
+    """``realism`` with a rotation zone around each mover's path over a sweep's ``poses`` ``(N, 7)`` (tile-relative
+    centres, the radius the farthest point plus 10 mm): the paper ran the sweeps that turn movers where its tiles
+    allowed full turns."""
     if not realism.rotation_zones:
         return realism
-    movers = inverse_kinematics(np.asarray(pose, dtype=float), 0.001, single_track)
-    centres = tuple(tuple(float(v) for v in np.mod(m[:2], 0.24)) for m in movers)
-    return Realism.from_option({**_fields(realism), "zone_centres_m": centres, "zone_radius_m": radius_m})
+    movers = inverse_kinematics(np.asarray(poses, dtype=float), 0.001, single_track)[..., :2]  # (N, 3, 2)
+    centres = movers.mean(axis=0)
+    radius = float(np.linalg.norm(movers - centres, axis=-1).max()) + 0.01
+    zones = tuple(tuple(float(v) for v in np.mod(c, 0.24)) for c in centres)
+    return Realism.from_option({**_fields(realism), "zone_centres_m": zones, "zone_radius_m": radius})
 
 
 def _fields(realism: Realism) -> dict:
@@ -127,10 +130,11 @@ def _track(sim: Simulation, targets: Callable[[float], np.ndarray], duration_s: 
     return np.array(commanded), np.array(measured)
 
 
-def _sweep_simulation(axis: str, mode: bool, realism: Realism, start: np.ndarray) -> Simulation:
-    """A simulation at a sweep's first pose. For the fingers, movers 1 and 2 fly at 3.5 mm as the paper's did, which
-    takes mover 3's load off (without it, xplanar's mover 3 cannot turn the fingers in single-track mode)."""
-    sim = Simulation(_scene(start, mode, _zones_at(start, mode, realism, 0.06)), seed=0)
+def _sweep_simulation(axis: str, mode: bool, realism: Realism, poses: np.ndarray) -> Simulation:
+    """A simulation at the first of a sweep's ``poses``. For the fingers, movers 1 and 2 fly at 3.5 mm as the paper's
+    did, which takes mover 3's load off (without it, xplanar's mover 3 cannot turn the fingers in single-track)."""
+    start = poses[0]
+    sim = Simulation(_scene(start, mode, _zones_for(poses, mode, realism)), seed=0)
     if axis == "fingers":
         sim.magbots[0].command_flight_altitudes([0.0035, 0.0035, 0.001])
         _track(sim, lambda t: start, 0.5)
@@ -139,7 +143,7 @@ def _sweep_simulation(axis: str, mode: bool, realism: Realism, start: np.ndarray
 
 def _quasi_static(axis: str, mode: bool, realism: Realism, points: int, hold_s: float) -> dict:
     poses = _sweep_points(axis, mode, points)
-    sim = _sweep_simulation(axis, mode, realism, poses[0])
+    sim = _sweep_simulation(axis, mode, realism, poses)
     errors = []
     for pose in poses:
         commanded, measured = _track(sim, lambda t, p=pose: p, hold_s)
@@ -151,7 +155,7 @@ def _quasi_static(axis: str, mode: bool, realism: Realism, points: int, hold_s: 
 def _continuous(axis: str, mode: bool, realism: Realism, duration_s: float) -> dict:
     poses = _sweep_points(axis, mode, 9)
     low, high = poses[0], poses[-1]
-    sim = _sweep_simulation(axis, mode, realism, low)
+    sim = _sweep_simulation(axis, mode, realism, poses)
 
     def target(t: float) -> np.ndarray:
         return low + (high - low) * 0.5 * (1.0 - math.cos(2.0 * math.pi * t / duration_s))

@@ -33,6 +33,10 @@ def _hold(sim: Simulation, pose, periods: int) -> np.ndarray:
 def test_the_options_parse_and_refuse_with_the_allowed_values():
     assert Realism.from_option("ideal").ideal and not Realism.from_option("xplanar").ideal
     assert Realism.from_option({"preset": "xplanar", "noise": False}) == Realism.xplanar(noise=False)
+    # As YAML gives them: lists for the pairs and a mapping for the randomisation ranges.
+    from_yaml = Realism.from_option({"zone_centres_m": [[0.1, 0.1]], "randomization": {"mass_scale": [0.8, 1.2]}})
+    assert from_yaml.zone_centres_m == ((0.1, 0.1),) and from_yaml.randomization.mass_scale == (0.8, 1.2)
+    hash(from_yaml)  # a scene config field: it must stay hashable
     for bad, words in (("real", "ideal"), ({"nosie": True}, "fields of Realism"), ({"play": "yes"}, "true or false"),
                        ({"yaw_torque_dip": 1.5}, "[0, 1)"), ({"parameter_sets": (0, 2)}, "two of")):  # fmt: skip
         with pytest.raises(ValueError, match=words.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
