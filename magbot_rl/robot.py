@@ -151,7 +151,7 @@ class MagBot:
         self._fallback = coords[None].copy()  # (1, 7) where it brakes to when the way to the target is not clear
         self._mode = bool(single_track)  # mode of the target
         self._raw = False  # driven by raw mover commands
-        self._target_velocity = np.zeros(7)  # linkage-coordinate rates of the target, for the next period only
+        self._target_velocity: np.ndarray | None = None  # linkage-coordinate rates of the target, next period only
 
     def _dock(self, station: int) -> None:
         """Parked: its movers are free (their own channels plan them) until :meth:`_undock`."""
@@ -200,8 +200,11 @@ class MagBot:
         if self._raw:
             return None
         self._channel.target[0] = self._target
-        self._channel.target_velocity = self._target_velocity[None].copy()
-        self._target_velocity = np.zeros(7)  # a streamed pose's rate holds for one period: the next command renews it
+        if self._target_velocity is not None:
+            self._channel.target_velocity = self._target_velocity[None]
+            self._target_velocity = None  # a streamed pose's rate holds for one period: the next command renews it
+        else:
+            self._channel.target_velocity = None  # a target that stands still
         movers, braked = self._sim._plan_checked(self._channel, self._fallback, np.ones(1, dtype=bool))
         self.braking_periods += braked
         return movers[:, 0]
@@ -225,7 +228,7 @@ class MagBot:
         Raises ``ValueError`` only for a malformed or non-finite pose, or a mode that is not a bool.
         """
         pose = require_finite(pose, "pose", POSE_FIELDS).reshape(7)
-        rate = np.zeros(7) if velocity is None else require_finite(velocity, "velocity", POSE_FIELDS).reshape(7)
+        rate = None if velocity is None else require_finite(velocity, "velocity", POSE_FIELDS).reshape(7)
         if single_track is not None and not isinstance(single_track, bool | np.bool_):
             raise ValueError(f"single_track must be True, False or None (keep the mode), got {single_track!r}")
         if self._raw:
@@ -241,8 +244,8 @@ class MagBot:
         accepted, reason = sim._within_rotation_zones(channel.q[0], accepted, movers_from_linkage_coordinates)
         refused = refused or bool(reason and np.array_equal(accepted, channel.q[0]) and np.any(target != accepted))
         self._set_target(accepted)
-        self._target_velocity = np.zeros(7)
-        if rate.any() and np.array_equal(accepted, target):
+        self._target_velocity = None
+        if velocity is not None and rate.any() and np.array_equal(accepted, target):
             ahead = to_linkage_coordinates(request + _RATE_PROBE_S * rate, mode, sim.scene.z_m)
             self._target_velocity = (ahead - target) / _RATE_PROBE_S
         accepted_mode = bool(accepted[2] < 0.0 or (accepted[2] == 0.0 and mode))

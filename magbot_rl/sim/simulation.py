@@ -254,6 +254,7 @@ class Simulation:
             magbot.braking_periods = 0
         self._altitude_target = np.full(len(movers), self.scene.z_m)  # commanded flight altitude of each mover (m)
         self._altitude = self._altitude_target.copy()  # its set-point
+        self._altitude_changing = False  # whether a set-point is still ramping (the controls hold it otherwise)
         self._unchecked_movers = np.zeros(len(movers), dtype=bool)  # free movers under raw (unsafe) commands
         self._mover_fallback = movers.copy()  # where each free mover brakes to when its way is not clear
         self._mover_q = movers.copy()
@@ -511,13 +512,16 @@ class Simulation:
 
     def _fill_controls(self, plan: np.ndarray) -> None:
         velocity = (plan[1:] - plan[:-1]) * (1.0 / self.model.opt.timestep)  # (steps, n_movers, 3)
-        controls, reference = self._ctrl[0], plan[1:].copy()
-        self._realism.offset(reference)  # where the tiles really put the movers commanded to the plan
+        controls, reference = self._ctrl[0], plan[1:]
+        if self._realism.active:
+            reference = reference.copy()
+            self._realism.offset(reference)  # where the tiles really put the movers commanded to the plan
         planar = reference + self._index.planar_yaw_feedforward_s * velocity
         controls[:, self._index.planar_yaw_actuators] = planar.reshape(self.steps_per_period, -1)
-        altitudes = self._altitude_steps()
-        controls[:, self._index.mover_actuator[:, 2]] = altitudes
-        self._realism.fill_integral_controls(self.model, controls, reference, altitudes)
+        if self._altitude_changing or self._realism.active:
+            altitudes = self._altitude_steps()
+            controls[:, self._index.mover_actuator[:, 2]] = altitudes
+            self._realism.fill_integral_controls(self.model, controls, reference, altitudes)
         self._realism.delay(controls)
 
     def _altitude_steps(self) -> np.ndarray:
@@ -529,6 +533,7 @@ class Simulation:
         )
         ramp = self._altitude + np.outer(np.arange(1, steps + 1) / steps, offsets)
         self._altitude = ramp[-1].copy()
+        self._altitude_changing = bool((self._altitude != self._altitude_target).any())
         return ramp
 
     def command_flight_altitudes(self, movers: list[int], altitudes_m: np.ndarray) -> None:
@@ -544,6 +549,7 @@ class Simulation:
         if ((altitudes < low) | (altitudes > high)).any():
             raise ValueError(f"flight altitudes must lie in [{low}, {high}] m, got {altitudes.tolist()}")
         self._altitude_target[indices] = altitudes
+        self._altitude_changing = True
 
     def flight_altitudes(self) -> np.ndarray:
         """Commanded flight altitude of every mover ``(n_movers,)`` (m)."""
