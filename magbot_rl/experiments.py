@@ -320,37 +320,38 @@ def payload(quick: bool = False) -> dict:
 
 
 def pick_place(quick: bool = False) -> dict:
-    """The paper's simulated pick-and-place (cube turned white side up onto a second platform of another height)
-    by the scripted expert, ideal and xplanar: success and simulated time per success against the paper's 19.661 s."""
+    """The paper's simulated pick-and-place (cube turned white side up onto a second platform of another height,
+    ``flip=True``) and the real robot's 4+1-DoF version (no turn, ``flip=False``), by the scripted expert in the
+    ideal model, xplanar, and xplanar without rotation zones: success and simulated time per success, against the
+    paper's 19.661 s (simulation) and 1.142 min (real robot, 4+1 DoF)."""
     import gymnasium as gym
 
     import envs  # noqa: F401  (registers the ids)
     from magbot_rl.experts import expert_for
 
     episodes = 2 if quick else 10
-    result = {"paper_s": 19.661, "episodes": episodes, "runs": {}}
-    variants = {
-        "ideal": "ideal",
-        "xplanar": "xplanar",
-        "xplanar_without_zones": {"preset": "xplanar", "rotation_zones": False},
-    }
-    for name, realism in variants.items():
-        env = gym.make("MagBot/PickPlace-v0", flip=True, realism=realism)
-        expert = expert_for(env.unwrapped)
-        times, successes = [], 0
-        for episode in range(episodes):
-            observation, info = env.reset(seed=1_000_000 + episode)
-            done, steps = False, 0
-            while not done:
-                observation, _, terminated, truncated, info = env.step(expert(observation))
-                steps, done = steps + 1, terminated or truncated
-            if info["is_success"]:
-                successes += 1
-                times.append(steps * env.unwrapped.control_period_s)
-        env.close()
-        result["runs"][name] = {"success_rate": successes / episodes,
-                                "time_per_success_s": float(np.mean(times)) if times else None}  # fmt: skip
-        _progress(f"pick_place {name}", result["runs"][name])
+    result = {"paper_s": {"flip": 19.661, "no_flip_real_robot": 68.52}, "episodes": episodes, "runs": {}}
+    variants = {"ideal": "ideal", "xplanar": "xplanar",
+                "xplanar_without_zones": {"preset": "xplanar", "rotation_zones": False}}  # fmt: skip
+    for flip in (True, False):
+        for name, realism in variants.items():
+            env = gym.make("MagBot/PickPlace-v0", flip=flip, realism=realism)
+            expert = expert_for(env.unwrapped)
+            times, reasons = [], []
+            for episode in range(episodes):
+                observation, info = env.reset(seed=1_000_000 + episode)
+                done, steps = False, 0
+                while not done:
+                    observation, _, terminated, truncated, info = env.step(expert(observation))
+                    steps, done = steps + 1, terminated or truncated
+                if info["is_success"]:
+                    times.append(steps * env.unwrapped.control_period_s)
+                reasons.append(info["termination_reason"] or info["truncation_reason"] or "time limit")
+            env.close()
+            key = f"{'flip' if flip else 'no_flip'}/{name}"
+            result["runs"][key] = {"success_rate": len(times) / episodes, "endings": sorted(set(reasons)),
+                                   "time_per_success_s": float(np.mean(times)) if times else None}  # fmt: skip
+            _progress(f"pick_place {key}", result["runs"][key])
     return result
 
 
@@ -489,8 +490,9 @@ def plot(name: str, result: dict, path: Path) -> None:
         else:
             names = list(result["runs"])
             times = [result["runs"][n]["time_per_success_s"] or 0.0 for n in names]
-            panel.bar(names + ["paper"], times + [result["paper_s"]])
-            panel.set_ylabel("simulated s per success")
+            panel.bar(names + ["paper (sim, flip)"], times + [result["paper_s"]["flip"]])
+            panel.set_ylabel("simulated s per success (0: none)")
+            panel.tick_params(axis="x", labelrotation=30, labelsize=7)
         panel.legend() if name in ("payload", "docking") else None
     figure.tight_layout()
     figure.savefig(path, dpi=110)

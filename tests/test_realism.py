@@ -238,3 +238,10 @@ def test_docking_refuses_what_is_not_aligned_and_a_reset_undoes_it():
     sim.reset(seed=0)
     assert sim.magbots[0].docked is None and sim.magbots[0].mover_indices == (0, 1, 2)
     np.testing.assert_allclose(_hold(sim, (0.45, 0.36, 0.39, 0, 0, 0, 0.0), 50)[0], 0.45, atol=1e-3)
+
+
+def test_the_quick_pick_place_experiment_succeeds_where_the_real_robot_could():
+    runs = experiments.pick_place(quick=True)["runs"]
+    assert runs["flip/ideal"]["success_rate"] == 1.0 and runs["flip/ideal"]["time_per_success_s"] < 19.661
+    assert runs["no_flip/xplanar_without_zones"]["success_rate"] == 1.0  # the real robot's 4+1-DoF task
+    assert runs["no_flip/xplanar"]["success_rate"] == 0.0  # the fingers turn only in a rotation zone
