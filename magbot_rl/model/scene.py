@@ -462,7 +462,8 @@ def _add_realism(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     realism = config.realism
     if realism.low_level_pid:
         spec.activate_plugin("mujoco.pid")
-        tilt_kp, tilt_ki, tilt_kd = PARAMETER_SETS[realism.parameter_sets[0]].gains(realism.kp_unit_nm_per_rad)
+        tilt_gains_by_set = {s: PARAMETER_SETS[s].gains(realism.kp_unit_nm_per_rad) for s in realism.parameter_sets}
+        tilt_kp, tilt_ki, tilt_kd = tilt_gains_by_set[realism.parameter_sets[0]]
         for k in range(config.n_movers):
             for axis in MOVER_JOINTS:
                 actuator = spec.actuator(f"mover{k}/{axis}")
@@ -476,8 +477,11 @@ def _add_realism(spec: mujoco.MjSpec, config: SceneConfig) -> None:
                 joint.actfrclimited, joint.actfrcrange = mujoco.mjtLimited.mjLIMITED_TRUE, [-limit, limit]
                 name = integral_actuator(k, axis)
                 plugin = spec.add_plugin(name=name, plugin_name="mujoco.pid", active=True)
-                # imax is a force at gain 1: the integral stops growing where its force would pass the axis limit.
-                plugin.config = {"ki": "1", "imax": repr(limit / math.sqrt(gain))}
+                # imax bounds the integral, whose force is the gear times it: with the smallest gear the mode may
+                # switch to, it reaches the axis limit (the joint's force range caps the sum under a larger one).
+                smallest = min(gain, *(tilt_gains_by_set[s][1] for s in realism.parameter_sets)) if axis in (
+                    "alpha", "beta") else gain  # fmt: skip
+                plugin.config = {"ki": "1", "imax": repr(limit / math.sqrt(smallest))}
                 integral = spec.add_actuator(name=name, target=f"mover{k}/{axis}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
                 integral.plugin, integral.actdim = plugin, 1
                 integral.gear = [math.sqrt(gain), 0, 0, 0, 0, 0]
