@@ -119,7 +119,7 @@ class Realism:
     # slide (N). The paper reports play around alpha's zero and in beta, but no sizes: all are assumptions.
     play: bool = False
     gear_play_rad: float = math.radians(0.3)
-    gear_stiffness_nm_per_rad: float = 10.0
+    gear_stiffness_nm_per_rad: float = 8.0
     gear_damping_nm_s_per_rad: float = 0.05
     finger_play_m: float = 0.0005
     friction: bool = False
@@ -130,6 +130,11 @@ class Realism:
     # uses (m). The MagBot is 3D-printed; deviations of a few tenths of a millimetre are an assumption.
     geometry_errors: bool = False
     link_length_errors_m: tuple[float, float, float] = (0.0004, -0.0003, 0.0005)
+    # The printed legs and docking pins give a little: each leg's joint to its mover as a soft weld of time constant
+    # leg_compliance_s instead of the rigid 2 ms, which takes up the strain that tile offsets and link errors put
+    # on the closed chain. The value is an assumption.
+    leg_compliance: bool = False
+    leg_compliance_s: float = 0.01
     # Tiles as mounted: each tile places the movers over it off by a fixed (x, y) offset, drawn once per layout
     # (normal, tile_offset_std_m per axis, seed tile_offset_seed), which the mover's own position reading does not
     # see. The size is an assumption (mounting tolerances of a few tenths of a millimetre).
@@ -177,7 +182,7 @@ class Realism:
     def xplanar(cls, **overrides) -> Realism:
         """Every part on, as the paper describes the real system (``overrides``: fields to change)."""
         parts = ("low_level_pid", "yaw_torque_by_angle", "heating", "rotation_zones", "play", "friction",
-                 "geometry_errors", "tile_offsets", "noise")  # fmt: skip
+                 "geometry_errors", "leg_compliance", "tile_offsets", "noise")  # fmt: skip
         return cls(**{**dict.fromkeys(parts, True), **overrides})
 
     @classmethod

@@ -503,6 +503,9 @@ def _add_realism(spec: mujoco.MjSpec, config: SceneConfig) -> None:
             tendon = spec.tendon(f"magbot{b}/lead_screw")  # rigid at the ends of its dead band
             tendon.limited, tendon.range = mujoco.mjtLimited.mjLIMITED_TRUE, [-play, play]
             tendon.solref_limit, tendon.solimp_limit = [0.002, 1.0], [0.99, 0.999, 0.001, 0.5, 2.0]
+        if realism.leg_compliance:
+            for leg in (1, 2, 3):
+                spec.equality(bearing_weld(b, leg)).solref = [realism.leg_compliance_s, 1.0]
         if realism.geometry_errors:
             for leg, error in enumerate(realism.link_length_errors_m, start=1):
                 spec.body(f"magbot{b}/base{leg}").pos[2] -= error  # the link hangs down to its base
