@@ -375,25 +375,33 @@ def _drive(sim: Simulation, mover: int, waypoints: list, seconds_each: float = 1
 
 
 def docking(quick: bool = False) -> dict:
-    """Drop-offs and pick-ups at a docking station (``magbot_rl/assets/docking_cradle.xml``), the paper's 15 and 15:
-    the MagBot parks, its movers drive to parking spots, and come back in another order each time (the six orders
-    of the three movers in turn: roles switch, as the paper's second pin allows). A drop-off counts where the
-    station takes the MagBot and holds it within 1 mm and 1 deg while the movers leave; a pick-up where the movers
-    take it back and it then reaches a pose 50 mm away, fingers 8 mm open, within 1 mm. Any collision fails both."""
+    """Drop-offs and pick-ups at a docking station (``magbot_rl/assets/docking_cradle.xml``), the paper's 15 and 15,
+    in the ideal model and in xplanar mode without rotation zones (the pick-up's test pose turns the fingers): the
+    MagBot parks, its movers drive to parking spots, and come back in another order each time (the six orders of the
+    three movers in turn: roles switch, as the paper's second pin allows). A drop-off counts where the station takes
+    the MagBot and holds it within 1 mm and 1 deg while the movers leave; a pick-up where the movers take it back and
+    it then reaches a pose 50 mm away, fingers 8 mm open, within 1 mm. Any collision fails both."""
+    realisms = {"ideal": Realism(), "xplanar_without_zones": Realism.xplanar(rotation_zones=False)}
+    result = {"cycles": 3 if quick else 15, "runs": {}}
+    for name, realism in realisms.items():
+        result["runs"][name] = _docking_cycles(result["cycles"], realism, name)
+    return result
+
+
+def _docking_cycles(cycles: int, realism: Realism, label: str) -> dict:
     from itertools import permutations
 
     from magbot_rl.model.layout import TileLayout
 
-    cycles = 3 if quick else 15
     scene = SceneConfig(layout=TileLayout.grid(*DOCKING_LAYOUT), magbots=(MagBotConfig(STATION_POSE),),
-                        docking_stations=(DockingStationConfig(STATION_POSE),))  # fmt: skip
+                        docking_stations=(DockingStationConfig(STATION_POSE),), realism=realism)  # fmt: skip
     sim = Simulation(scene, seed=0)
     magbot, rest = sim.magbots[0], np.array(STATION_POSE)
     away = rest + np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.008])
     cradles = [tuple(xy) for xy in inverse_kinematics(rest, sim.scene.z_m, False)[:, :2].tolist()]
     orders = list(permutations(range(3)))  # which parking spot serves legs 1, 2, 3
-    result = {"cycles": cycles, "drop_offs": 0, "pick_ups": 0, "failures": [], "movers_on_legs": []}
-    _track(sim, lambda t: rest, 0.4)
+    result = {"drop_offs": 0, "pick_ups": 0, "failures": [], "movers_on_legs": []}
+    _track(sim, lambda t: rest, 2.0)  # settled: xplanar's integral terms take a second or so
     for cycle in range(cycles):
         try:
             sim.dock(0)
@@ -416,7 +424,7 @@ def docking(quick: bool = False) -> dict:
         for leg in (2, 0, 1):
             (x, y), (px, _) = cradles[leg], PARKING_XY_M[order[leg]]
             collided |= _drive(sim, new[leg], [(px, LANE_Y_M), (x, LANE_Y_M), (x, y)])
-        sim.step(5)
+        sim.step(25)
         try:
             sim.undock(0, tuple(new))
         except ValueError as error:
@@ -431,8 +439,8 @@ def docking(quick: bool = False) -> dict:
         else:
             result["failures"].append(f"cycle {cycle} pick-up: off by {reached.round(5).tolist()}, collided {collided}")
         result["movers_on_legs"].append([int(k) for k in new])
-        _progress(f"docking cycle {cycle}", {"movers_on_legs": new, "drop_offs": result["drop_offs"],
-                                             "pick_ups": result["pick_ups"]})  # fmt: skip
+        _progress(f"docking {label} cycle {cycle}", {"movers_on_legs": new, "drop_offs": result["drop_offs"],
+                                                     "pick_ups": result["pick_ups"]})  # fmt: skip
     result["drop_off_success"] = result["drop_offs"] / cycles
     result["pick_up_success"] = result["pick_ups"] / cycles
     return result
@@ -484,9 +492,12 @@ def plot(name: str, result: dict, path: Path) -> None:
             panel.set_xlabel("payload (g)")
             panel.set_ylabel("first PCA score of the mean wrenches")
         elif name == "docking":
-            panel.bar(["drop-offs", "pick-ups"], [result["drop_offs"], result["pick_ups"]])
+            labels = [f"{run} {kind}" for run in result["runs"] for kind in ("drop-offs", "pick-ups")]
+            counts = [r[k] for r in result["runs"].values() for k in ("drop_offs", "pick_ups")]
+            panel.bar(labels, counts)
             panel.axhline(result["cycles"], color="k", linestyle="--", label=f"{result['cycles']} tried")
             panel.set_ylabel("successful")
+            panel.tick_params(axis="x", labelsize=7)
         else:
             names = list(result["runs"])
             times = [result["runs"][n]["time_per_success_s"] or 0.0 for n in names]

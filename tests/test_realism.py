@@ -210,9 +210,9 @@ def test_flight_altitudes_ramp_to_their_command_and_refuse_outside_the_range():
 
 
 def test_docking_drops_off_and_picks_up_with_roles_switched():
-    result = experiments.docking(quick=True)
-    assert result["drop_offs"] == result["pick_ups"] == 3, result["failures"]
-    assert result["movers_on_legs"][1] != result["movers_on_legs"][0]  # the movers changed legs
+    run = experiments.docking(quick=True)["runs"]["ideal"]  # xplanar's mover 3 stalls short of its cradle (README)
+    assert run["drop_offs"] == run["pick_ups"] == 3, run["failures"]
+    assert run["movers_on_legs"][1] != run["movers_on_legs"][0]  # the movers changed legs
 
 
 def test_docking_refuses_what_is_not_aligned_and_a_reset_undoes_it():
