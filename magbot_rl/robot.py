@@ -218,8 +218,8 @@ class MagBot:
         ``velocity`` (7,) (m/s, rad/s; the opening in m/s) streams a trajectory: ``pose`` is where it is at the
         start of the coming period and ``velocity`` how fast it moves on. The planner then follows the moving target
         through the period (it closes in on it in the frame that moves with it) instead of stopping at each pose,
-        which lags a streamed path by about a period (2.5 mm on a 0.1 m/s circle; 0.45 mm fed forward). It holds for
-        one period; where the pose is cut short it is dropped.
+        which lags a streamed path by about a period's travel. It holds for one period; where the pose is cut short
+        it is dropped.
 
         The pose is clipped into the box limits (alpha, finger opening, platform height), then shortened along
         the straight path in linkage coordinates from the current set-point until every point on the way keeps
