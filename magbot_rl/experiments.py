@@ -244,7 +244,9 @@ def oscillation(quick: bool = False) -> dict:
             "y_amplitude_mm": float(np.ptp(y_mm[tail]) / 2),
             "torque_amplitude_nm": float(np.ptp(torque_nm[tail]) / 2),
             "frequency_hz": _dominant_frequency(y_mm[tail], sim.control_period_s),
-            "time_s": times, "y_mm": y_mm.tolist(), "alpha_torque_nm": torque_nm.tolist(), "warnings": sim.warnings(),
+            # The curves every 10 ms (the figures above come from every 2 ms period): the JSON stays small.
+            "time_s": np.round(times[::5], 3).tolist(), "y_mm": np.round(y_mm[::5], 5).tolist(),
+            "alpha_torque_nm": np.round(torque_nm[::5], 5).tolist(), "warnings": sim.warnings(),
         }  # fmt: skip
         _progress(f"oscillation {key}", {k: v for k, v in result["runs"][key].items() if not isinstance(v, list)})
     return result
