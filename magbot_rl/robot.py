@@ -153,6 +153,13 @@ class MagBot:
         self._raw = False  # driven by raw mover commands
         self._target_velocity: np.ndarray | None = None  # linkage-coordinate rates of the target, next period only
 
+    def _require_carried(self) -> None:
+        if self.docked is not None:
+            raise ValueError(
+                f"MagBot {self.index} is docked at station {self.docked}: its movers are free "
+                f"(sim.movers[k].command) until sim.undock({self.docked}, movers) picks it up"
+            )
+
     def _dock(self, station: int) -> None:
         """Parked: its movers are free (their own channels plan them) until :meth:`_undock`."""
         self.docked, self._raw = station, True
@@ -227,6 +234,7 @@ class MagBot:
         mode switch is the same straight path: linkage k3 swings through the vertical, where the modes meet.
         Raises ``ValueError`` only for a malformed or non-finite pose, or a mode that is not a bool.
         """
+        self._require_carried()
         pose = require_finite(pose, "pose", POSE_FIELDS).reshape(7)
         rate = None if velocity is None else require_finite(velocity, "velocity", POSE_FIELDS).reshape(7)
         if single_track is not None and not isinstance(single_track, bool | np.bool_):
@@ -247,7 +255,12 @@ class MagBot:
         self._target_velocity = None
         if velocity is not None and rate.any() and np.array_equal(accepted, target):
             ahead = to_linkage_coordinates(request + _RATE_PROBE_S * rate, mode, sim.scene.z_m)
-            self._target_velocity = (ahead - target) / _RATE_PROBE_S
+            target_rate = (ahead - target) / _RATE_PROBE_S
+            # The set-point carries on past the pose at that rate: with rotation zones, only where the zones allow
+            # the period's travel beyond it too.
+            beyond = target + sim.control_period_s * target_rate
+            if not sim._within_rotation_zones(target, beyond, movers_from_linkage_coordinates)[1]:
+                self._target_velocity = target_rate
         accepted_mode = bool(accepted[2] < 0.0 or (accepted[2] == 0.0 and mode))
         # A refused request falls back to the mode the target is in; without a request a switch under way goes on
         # being aimed for, even where this command's way stops short of the top height.
@@ -265,6 +278,7 @@ class MagBot:
         within 2 mm of its top height asks for the other mode. ``strain_m`` says how far the proposal was from
         the movers commanded.
         """
+        self._require_carried()
         targets = require_finite(targets, "targets", MOVER_FIELDS)
         if targets.shape != (3, 3):
             raise ValueError(f"targets must have shape (3, 3) (movers 1..3 x (x, y, gamma)), got {targets.shape}")
@@ -287,6 +301,7 @@ class MagBot:
     def command_movers_unsafe(self, targets: np.ndarray) -> None:
         """Raw targets ``(3, 3)`` for its movers, not projected: they may pull the linkage apart (see
         :meth:`Mover.command_unsafe`). For experiments."""
+        self._require_carried()
         targets = require_finite(targets, "targets", MOVER_FIELDS).reshape(3, 3)
         for mover, target in zip(self.movers, targets):
             mover.command_unsafe(target)

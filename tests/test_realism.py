@@ -135,14 +135,13 @@ def test_noise_is_seeded_and_leaves_the_physics_alone():
 
 
 def test_domain_randomisation_draws_per_reset_and_latency_delays_the_movers():
-    realism = Realism(randomization=Randomization(mass_scale=(0.5, 2.0), latency_steps=(20, 20)))
-    sim = _sim(realism)
+    sim = _sim(Realism(randomization=Randomization(mass_scale=(0.5, 2.0))))
     masses = [sim.model.body_mass[sim.model.body("magbot0/platform").id]]
     sim.reset(seed=1)
     masses.append(sim.model.body_mass[sim.model.body("magbot0/platform").id])
     assert masses[0] != masses[1] and 0.5 * 0.62 <= min(masses) and max(masses) <= 2.0 * 0.62
-    # A 20 ms latency: the period's first 20 set-points are the previous period's last.
-    late, prompt = sim, _sim(Realism())
+    # A 20 ms latency (and nothing else drawn): the period's first 20 set-points are the previous period's last.
+    late, prompt = _sim(Realism(randomization=Randomization(latency_steps=(20, 20)))), _sim(Realism())
     for s in (late, prompt):
         s.reset(seed=1)
         moved = np.array(POSE)
@@ -246,3 +245,69 @@ def test_the_quick_pick_place_experiment_succeeds_where_the_real_robot_could():
     # The real robot's 4+1-DoF task: 7 of 10 in the full run (the fingers' dead band loses some grasps).
     assert runs["no_flip/xplanar_without_zones"]["success_rate"] >= 0.5
     assert runs["no_flip/xplanar"]["success_rate"] == 0.0  # the fingers turn only in a rotation zone
+
+
+def test_a_realism_simulation_copies_and_continues_bit_identically():
+    import copy
+    import pickle
+
+    sim = _sim(Realism.xplanar())
+    _hold(sim, POSE, 5)
+    copies = [pickle.loads(pickle.dumps(sim)), copy.deepcopy(sim)]
+    _hold(sim, POSE, 5)
+    expected = sim.data.qpos.copy()
+    del sim  # the copies own their data: the mujoco.pid plugin's included
+    for copied in copies:
+        _hold(copied, POSE, 5)
+        np.testing.assert_array_equal(copied.data.qpos, expected)
+
+
+def test_a_held_flight_altitude_stays_put_in_the_ideal_model():
+    sim = _sim(Realism())
+    sim.magbots[0].command_flight_altitudes([0.0035, 0.0035, 0.001])
+    _hold(sim, POSE, 25)
+    z_controls = sim.last_controls()[:, sim.model.actuator("mover0/z").id]
+    np.testing.assert_array_equal(z_controls, 0.0035)  # held, not the last ramp replayed
+    with pytest.raises(ValueError, match="one altitude or one per mover"):
+        sim.command_flight_altitudes([0, 1], [0.002, 0.002, 0.002])
+    with pytest.raises(ValueError, match="each mover once"):
+        sim.command_flight_altitudes([0, 0], 0.002)
+
+
+def test_a_docked_magbot_takes_no_gripper_commands_and_docking_checks_the_finger_turn():
+    from magbot_rl.model.scene import DockingStationConfig
+
+    station = DockingStationConfig(POSE[:6] + (0.0,))
+    sim = Simulation(SceneConfig(magbots=(MagBotConfig(station.pose),), docking_stations=(station,)))
+    one_turn = np.array(station.pose)
+    one_turn[6] = 2 * math.pi / abs(3184.136799436407)  # a full turn of mover 3: the same leg orientation
+    _hold(sim, one_turn, 50)
+    with pytest.raises(ValueError, match="is not station 0's pose"):
+        sim.dock(0)
+    _hold(sim, station.pose, 50)
+    sim.dock(0)
+    with pytest.raises(ValueError, match="is docked at station 0"):
+        sim.magbots[0].command_gripper(np.array(station.pose))
+    with pytest.raises(ValueError, match="an order of MagBot 0's movers"):
+        sim.undock(0, (0.7, 1, 2))
+
+
+def test_a_fed_forward_turn_keeps_to_the_rotation_band():
+    sim = _sim(Realism(rotation_zones=True), (*POSE[:6], 0.0))
+    magbot = sim.magbots[0]
+    pose = np.array((*POSE[:6], 0.0))
+    pose[5] = math.radians(8.0)  # allowed: within 10 deg; fed forward at 3 rad/s it would carry on past 10 deg
+    for _ in range(10):
+        magbot.command_gripper(pose, velocity=np.array([0, 0, 0, 0, 0, 3.0, 0]))
+        sim.step()
+        assert np.degrees(np.abs(sim.last_mover_setpoints()[..., 2])).max() <= 10.0 + 1e-6
+
+
+def test_bad_realism_values_are_refused_with_what_is_allowed():
+    for bad, words in (({"randomization": 5}, "mapping of Randomization"), ({"tile_offset_seed": -1}, "whole number"),
+                       ({"yaw_torque_nm": True}, "finite number")):  # fmt: skip
+        with pytest.raises(ValueError, match=words):
+            Realism.from_option(bad)
+    assert Realism.from_option({"yaw_torque_nm": np.float32(2.0)}).yaw_torque_nm == 2.0
+    with pytest.raises(ValueError, match="below the 10 physics steps"):
+        _sim(Realism(randomization=Randomization(latency_steps=(0, 20))), control_period_s=0.01)

@@ -56,11 +56,11 @@ class Randomization:
         for name in ("mass_scale", "friction_scale", "gain_scale", "latency_steps"):
             low, high = _pair(getattr(self, name), f"Randomization.{name}")
             positive = name != "latency_steps"
-            if not (low <= high and (low > 0 if positive else low >= 0)) or (not positive and low != int(low)):
+            if not (low <= high and (low > 0 if positive else low >= 0)) or (
+                not positive and (low != int(low) or high != int(high))
+            ):
                 allowed = "0 < low <= high" if positive else "whole numbers 0 <= low <= high"
                 raise ValueError(f"Randomization.{name} must be a (low, high) range with {allowed}, got {(low, high)}")
-            if not positive and not (float(high).is_integer() and high < 40):
-                raise ValueError(f"Randomization.latency_steps must be whole numbers below 40 (one period), got {high}")
             object.__setattr__(self, name, (int(low), int(high)) if not positive else (float(low), float(high)))
 
     def draw(self, rng: np.random.Generator) -> dict[str, float]:
@@ -156,8 +156,13 @@ class Realism:
             value = getattr(self, f.name)
             if f.type == "bool" and not isinstance(value, (bool, np.bool_)):
                 raise ValueError(f"Realism.{f.name} must be true or false, got {value!r}")
-            if f.type == "float" and not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+                value, (bool, np.bool_)
+            )
+            if f.type == "float" and not (number and math.isfinite(value) and value >= 0):
                 raise ValueError(f"Realism.{f.name} must be a finite number >= 0, got {value!r}")
+            if f.type == "float":
+                object.__setattr__(self, f.name, float(value))
         if tuple(self.parameter_sets) not in {(a, b) for a in PARAMETER_SETS for b in PARAMETER_SETS}:
             raise ValueError(f"Realism.parameter_sets must be two of {list(PARAMETER_SETS)}, got {self.parameter_sets}")
         object.__setattr__(self, "parameter_sets", tuple(int(s) for s in self.parameter_sets))
@@ -177,6 +182,13 @@ class Realism:
             raise ValueError("Realism.cooling_time_s, yaw_torque_nm and kp_unit_nm_per_rad must be > 0")
         if isinstance(self.randomization, dict):
             object.__setattr__(self, "randomization", Randomization(**self.randomization))
+        if not isinstance(self.randomization, Randomization):
+            raise ValueError(
+                f"Realism.randomization must be a mapping of Randomization's ranges, got {self.randomization!r}"
+            )
+        seed = self.tile_offset_seed
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"Realism.tile_offset_seed must be a whole number >= 0, got {seed!r}")
 
     @classmethod
     def xplanar(cls, **overrides) -> Realism:
@@ -263,11 +275,15 @@ def yaw_outside_band(realism: Realism, yaw_rad: np.ndarray) -> np.ndarray:
 
 def first_zone_violation(realism: Realism, tile_size_m: float, movers: np.ndarray, start: np.ndarray) -> tuple:
     """The first sample ``i`` and mover ``k`` of a path ``movers`` ``(S, M, 3)`` (x, y, yaw) where a mover outside
-    the rotation zones turns to a yaw outside the free band, from the yaws at ``start`` ``(M, 3)``; (-1, -1) when
-    the path keeps the rule. A mover already outside the band may stay there, but not turn."""
+    the rotation zones turns to a yaw outside the free band, further from it than at ``start`` ``(M, 3)``; (-1, -1)
+    when the path keeps the rule. A mover already outside the band may stay there or turn back towards it."""
     yaw = movers[..., 2]
-    turned = np.abs(yaw - start[None, :, 2]) > 1e-9
-    bad = turned & yaw_outside_band(realism, yaw) & ~in_rotation_zone(realism, tile_size_m, movers[..., :2])
+    quarter = math.pi / 2
+    offset = np.abs(yaw - quarter * np.round(yaw / quarter))  # from the nearest multiple of 90 deg
+    start_offset = np.abs(start[:, 2] - quarter * np.round(start[:, 2] / quarter))[None]
+    # Turning further out of the band counts; turning back towards it (or standing still) does not.
+    away = (np.abs(yaw - start[None, :, 2]) > 1e-9) & (offset > start_offset + 1e-9)
+    bad = away & yaw_outside_band(realism, yaw) & ~in_rotation_zone(realism, tile_size_m, movers[..., :2])
     if not bad.any():
         return -1, -1
     sample, mover = np.argwhere(bad)[0]

@@ -208,7 +208,8 @@ class SceneConfig:
         for index, cube in enumerate(self.cubes):
             require_on_layout(self.layout, cube.position_m, f"cubes[{index}].position_m")
         for index, station in enumerate(self.docking_stations):
-            if not 0 <= station.magbot < len(self.magbots):
+            whole = isinstance(station.magbot, (int, np.integer)) and not isinstance(station.magbot, bool)
+            if not whole or not 0 <= station.magbot < len(self.magbots):
                 raise ValueError(f"docking_stations[{index}].magbot must name one of the {len(self.magbots)} MagBots")
             flags = int(check_workspace(np.array(station.pose), station.single_track, self.layout, self.z_m))
             if flags:

@@ -94,7 +94,7 @@ class ContactClassifier:
 
     def __init__(self, model: mujoco.MjModel, config: SceneConfig) -> None:
         self._model = model
-        self._scratch = mujoco.MjData(model)
+        self._scratch = mujoco.MjData(model)  # scratch space only: a copy makes its own (see __getstate__)
         n_magbots, n_cubes = len(config.magbots), len(config.cubes)
         self.objects = object_names(config)
 
@@ -151,6 +151,17 @@ class ContactClassifier:
         changed = np.ones(len(sensors), dtype=bool)
         changed[1:] = (counts[1:] != counts[:-1]).any(axis=1)
         return np.flatnonzero(active & changed)
+
+    def __getstate__(self) -> dict:
+        """All but the scratch data, which a copy builds anew: pickling an MjData copies a plugin's private pointer
+        (the realism mode's ``mujoco.pid``), which both copies would free."""
+        state = self.__dict__.copy()
+        del state["_scratch"]
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._scratch = mujoco.MjData(self._model)
 
     def classify(self, state: np.ndarray, state_spec: int) -> dict[str, set]:
         """Collisions, by kind, among the contacts of a recorded full-physics ``state``."""

@@ -19,8 +19,14 @@ _SEED_SALT = 0x5EA1  # the noise stream's own seed next to the simulation's: the
 class RealismState:
     """What the realism parts keep between periods for one simulation: temperatures, drift, this episode's draws."""
 
-    def __init__(self, model: mujoco.MjModel, scene: SceneConfig, seed: int | None) -> None:
+    def __init__(self, model: mujoco.MjModel, scene: SceneConfig, seed: int | None, steps_per_period: int) -> None:
         self.realism: Realism = scene.realism
+        latest = self.realism.randomization.latency_steps[1]
+        if latest >= steps_per_period:
+            raise ValueError(
+                f"Realism.randomization.latency_steps must stay below the {steps_per_period} physics steps of a "
+                f"control period, got up to {latest}"
+            )
         self.active = not self.realism.ideal  # whether begin_period has anything to do
         n = scene.n_movers
         self._mover_actuators = np.array([[model.actuator(f"mover{k}/{a}").id for a in MOVER_JOINTS] for k in range(n)])
@@ -89,7 +95,16 @@ class RealismState:
             model.actuator_gainprm[tilt, 0] = kp[:, None]
             model.actuator_biasprm[tilt, 1] = -kp[:, None]
             model.actuator_biasprm[tilt, 2] = -kd[:, None]
-            model.actuator_gear[self._integrals[:, _TILT], 0] = np.sqrt(ki)[:, None]
+            tilt_integrals = self._integrals[:, _TILT]
+            old_gear, new_gear = (
+                model.actuator_gear[tilt_integrals, 0],
+                np.broadcast_to(np.sqrt(ki)[:, None], tilt_integrals.shape),
+            )
+            changed = old_gear != new_gear
+            if changed.any():  # bumpless: the integral's force (gear x state) is kept through a parameter-set switch
+                states = model.actuator_actadr[tilt_integrals[changed]]
+                data.act[states] *= old_gear[changed] / new_gear[changed]
+                model.actuator_gear[tilt_integrals, 0] = new_gear
         if realism.yaw_torque_by_angle:
             limit = yaw_torque_limit_nm(realism, data.qpos[self._gamma_qpos], self.temperature_k)
             model.jnt_actfrcrange[self._gamma_joints] = np.stack([-limit, limit], axis=1)

@@ -49,6 +49,7 @@ from magbot_rl.sim.collisions import NO_COLLISIONS, Collisions, ContactClassifie
 from magbot_rl.sim.realism import RealismState
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_COPY_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION  # all a copy needs to step on as the original does
 TRACKING_MARGIN_M = 0.002  # commanded movers keep this far inside the tiles: room for their tracking error
 _UNBOUNDED = np.full(3, np.inf)
 # The planned 1 ms set-points must keep this share of the workspace margin (the rest absorbs the small detours
@@ -171,7 +172,7 @@ class Simulation:
             Mover(self, k, k // 3 if k < 3 * n_magbots else None) for k in range(self.scene.n_movers)
         )
         self.rng = np.random.default_rng(seed)
-        self._realism = RealismState(self.model, self.scene, seed)
+        self._realism = RealismState(self.model, self.scene, seed, self.steps_per_period)
         self._eq_obj2id = self.model.eq_obj2id.copy()  # the welds as built: each leg on its own mover
         self._eq_active0 = self.model.eq_active0.copy()
         self._warning_counts = np.zeros(len(WARNING_NAMES), dtype=np.int64)
@@ -187,10 +188,21 @@ class Simulation:
         state = self.__dict__.copy()
         for name in ("_rollout", "_warning_numbers", "_state_views"):
             del state[name]
+        if self.model.nplugin:
+            # MjData's own pickling copies a plugin's private pointer (mujoco.pid's), which both copies would then
+            # free: carry the data as its full integration state and rebuild it.
+            data_state = np.zeros(mujoco.mj_stateSize(self.model, _COPY_SPEC))
+            mujoco.mj_getState(self.model, self.data, data_state, _COPY_SPEC)
+            state["data"] = data_state
         return state
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
+        if isinstance(self.data, np.ndarray):
+            data_state, self.data = self.data, mujoco.MjData(self.model)
+            mujoco.mj_setState(self.model, self.data, data_state, _COPY_SPEC)
+            mujoco.mj_forward(self.model, self.data)  # the positions and sensors measurements read
+            mujoco.mj_setState(self.model, self.data, data_state, _COPY_SPEC)  # and the warm start as it was
         self._attach()
 
     def _attach(self) -> None:
@@ -255,6 +267,7 @@ class Simulation:
         self._altitude_target = np.full(len(movers), self.scene.z_m)  # commanded flight altitude of each mover (m)
         self._altitude = self._altitude_target.copy()  # its set-point
         self._altitude_changing = False  # whether a set-point is still ramping (the controls hold it otherwise)
+        self._altitude_held = False  # whether the last ramp's end still has to be written into the controls
         self._unchecked_movers = np.zeros(len(movers), dtype=bool)  # free movers under raw (unsafe) commands
         self._mover_fallback = movers.copy()  # where each free mover brakes to when its way is not clear
         self._mover_q = movers.copy()
@@ -371,8 +384,8 @@ class Simulation:
         """Drop a MagBot off at docking station ``station``: its legs' welds change hands from its movers to the
         station's cradles, and its movers become free (``sim.movers[k].command`` drives them) until :meth:`undock`.
 
-        ``ValueError``, changing nothing, unless the MagBot is at rest with every gear frame within 1 mm and 1 deg
-        of its cradle."""
+        ``ValueError``, changing nothing, unless the MagBot is at rest at the station's pose (its set-point) with
+        every gear frame within 1 mm across, 2 mm in height and 1 deg of its cradle."""
         config = self.scene.docking_stations[self._require_index(station, len(self.scene.docking_stations), "station")]
         magbot = self.magbots[config.magbot]
         if magbot.docked is not None:
@@ -382,6 +395,13 @@ class Simulation:
         self._require_aligned(gears, cradles, "its leg", f"station {station}'s cradle")
         if np.abs(magbot.mover_velocities()).max() > 1e-3:
             raise ValueError(f"MagBot {magbot.index} must be at rest to dock (mover speed under 1 mm/s)")
+        # The cradles see the legs' orientations only modulo a turn; the set-point says which turn (the fingers).
+        offset = magbot.gripper_setpoint() - np.array(config.pose)
+        if np.abs(offset[:3]).max() > 1e-3 or np.abs(offset[3:6]).max() > np.radians(1.0) or abs(offset[6]) > 1e-4:
+            raise ValueError(
+                f"MagBot {magbot.index}'s set-point {np.round(magbot.gripper_setpoint(), 4).tolist()} is not station "
+                f"{station}'s pose {list(config.pose)}; allowed: 1 mm, 1 deg and 0.1 mm of finger opening"
+            )
         self._switch_welds(off=[bearing_weld(magbot.index, leg) for leg in (1, 2, 3)],
                            on=[docking_weld(station, leg) for leg in (1, 2, 3)])  # fmt: skip
         magbot._dock(station)
@@ -396,13 +416,18 @@ class Simulation:
         order of its own three: roles switch as the paper's second pin allows. Each must stand still under its
         leg's cradle (within 1 mm and 1 deg, the yaw modulo a turn); the welds change hands back, each mover's yaw
         count is set to the turn the IK expects for its leg (a relabelling: the same orientation), and the MagBot
-        takes gripper commands again from the station's pose. ``ValueError``, changing nothing, otherwise."""
+        takes gripper commands again from the station's pose. ``ValueError``, changing nothing, otherwise (also for
+        ``movers`` that are not three whole mover indices)."""
         config = self.scene.docking_stations[self._require_index(station, len(self.scene.docking_stations), "station")]
         magbot = self.magbots[config.magbot]
         if magbot.docked != station:
             raise ValueError(f"MagBot {magbot.index} is not docked at station {station}")
         own = sorted(3 * magbot.index + leg for leg in range(3))
-        chosen = tuple(int(k) for k in (movers if movers is not None else magbot.mover_indices))
+        given = movers if movers is not None else magbot.mover_indices
+        whole = isinstance(given, (tuple, list, np.ndarray)) and all(
+            isinstance(k, (int, np.integer)) and not isinstance(k, bool) for k in given
+        )
+        chosen = tuple(int(k) for k in given) if whole else ()
         if sorted(chosen) != own:
             raise ValueError(f"movers must be an order of MagBot {magbot.index}'s movers {own}, got {movers!r}")
         cradles = [self.model.site(f"station{station}/cradle{leg}/hold").id for leg in (1, 2, 3)]
@@ -518,10 +543,12 @@ class Simulation:
             self._realism.offset(reference)  # where the tiles really put the movers commanded to the plan
         planar = reference + self._index.planar_yaw_feedforward_s * velocity
         controls[:, self._index.planar_yaw_actuators] = planar.reshape(self.steps_per_period, -1)
-        if self._altitude_changing or self._realism.active:
+        if self._altitude_changing or self._realism.active or self._altitude_held:
+            ramping = self._altitude_changing
             altitudes = self._altitude_steps()
             controls[:, self._index.mover_actuator[:, 2]] = altitudes
             self._realism.fill_integral_controls(self.model, controls, reference, altitudes)
+            self._altitude_held = ramping  # one more period writes the altitude it came to, held
         self._realism.delay(controls)
 
     def _altitude_steps(self) -> np.ndarray:
@@ -543,7 +570,14 @@ class Simulation:
         ``ValueError``, changing nothing, for an unknown mover or an altitude outside
         :data:`FLIGHT_ALTITUDE_RANGE_M`."""
         indices = [self._require_index(k, self.scene.n_movers, "mover") for k in movers]
-        altitudes = np.broadcast_to(np.asarray(altitudes_m, dtype=float), (len(indices),))
+        if len(set(indices)) != len(indices):
+            raise ValueError(f"movers must name each mover once, got {list(movers)}")
+        altitudes = np.asarray(altitudes_m, dtype=float)
+        if altitudes.shape not in ((), (len(indices),)):
+            raise ValueError(
+                f"altitudes_m must be one altitude or one per mover ({len(indices)}), got shape {altitudes.shape}"
+            )
+        altitudes = np.broadcast_to(altitudes, (len(indices),))
         require_finite(altitudes, "altitudes_m", tuple(f"mover{k}" for k in indices))
         low, high = FLIGHT_ALTITUDE_RANGE_M
         if ((altitudes < low) | (altitudes > high)).any():
