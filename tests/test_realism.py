@@ -242,7 +242,7 @@ def test_docking_refuses_what_is_not_aligned_and_a_reset_undoes_it():
 def test_the_quick_pick_place_experiment_succeeds_where_the_real_robot_could():
     runs = experiments.pick_place(quick=True)["runs"]
     assert runs["flip/ideal"]["success_rate"] == 1.0 and runs["flip/ideal"]["time_per_success_s"] < 19.661
-    # The real robot's 4+1-DoF task: 7 of 10 in the full run (the fingers' dead band loses some grasps).
+    # The real robot's 4+1-DoF task: 6 of 10 in the full run (the fingers' dead band loses some grasps).
     assert runs["no_flip/xplanar_without_zones"]["success_rate"] >= 0.5
     assert runs["no_flip/xplanar"]["success_rate"] == 0.0  # the fingers turn only in a rotation zone
 

@@ -121,7 +121,7 @@ class Realism:
     gear_play_rad: float = math.radians(0.3)
     gear_stiffness_nm_per_rad: float = 8.0
     gear_damping_nm_s_per_rad: float = 0.05
-    finger_play_m: float = 0.0015
+    finger_play_m: float = 0.0018
     friction: bool = False
     alpha_friction_nm: float = 0.05
     beta_friction_nm: float = 1.5
