@@ -266,11 +266,16 @@ def in_rotation_zone(realism: Realism, tile_size_m: float, xy_m: np.ndarray) -> 
     return (np.linalg.norm(local - all_centres, axis=-1) <= realism.zone_radius_m).any(axis=-1)
 
 
+def _band_offset_rad(yaw_rad: np.ndarray) -> np.ndarray:
+    """How far yaws ``(...)`` lie from the nearest multiple of 90 deg (rad): ``(...)``."""
+    quarter = math.pi / 2
+    yaw = np.asarray(yaw_rad)
+    return np.abs(yaw - quarter * np.round(yaw / quarter))
+
+
 def yaw_outside_band(realism: Realism, yaw_rad: np.ndarray) -> np.ndarray:
     """Whether yaws ``(...)`` lie more than ``free_yaw_rad`` from every multiple of 90 deg: ``(...)`` bool."""
-    quarter = math.pi / 2
-    offset = np.asarray(yaw_rad) - quarter * np.round(np.asarray(yaw_rad) / quarter)
-    return np.abs(offset) > realism.free_yaw_rad + 1e-9
+    return _band_offset_rad(yaw_rad) > realism.free_yaw_rad + 1e-9
 
 
 def first_zone_violation(realism: Realism, tile_size_m: float, movers: np.ndarray, start: np.ndarray) -> tuple:
@@ -278,11 +283,9 @@ def first_zone_violation(realism: Realism, tile_size_m: float, movers: np.ndarra
     the rotation zones turns to a yaw outside the free band, further from it than at ``start`` ``(M, 3)``; (-1, -1)
     when the path keeps the rule. A mover already outside the band may stay there or turn back towards it."""
     yaw = movers[..., 2]
-    quarter = math.pi / 2
-    offset = np.abs(yaw - quarter * np.round(yaw / quarter))  # from the nearest multiple of 90 deg
-    start_offset = np.abs(start[:, 2] - quarter * np.round(start[:, 2] / quarter))[None]
     # Turning further out of the band counts; turning back towards it (or standing still) does not.
-    away = (np.abs(yaw - start[None, :, 2]) > 1e-9) & (offset > start_offset + 1e-9)
+    further = _band_offset_rad(yaw) > _band_offset_rad(start[:, 2])[None] + 1e-9
+    away = (np.abs(yaw - start[None, :, 2]) > 1e-9) & further
     bad = away & yaw_outside_band(realism, yaw) & ~in_rotation_zone(realism, tile_size_m, movers[..., :2])
     if not bad.any():
         return -1, -1
