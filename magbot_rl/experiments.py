@@ -9,6 +9,7 @@ paper's figures come from SPEC section 6.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -68,11 +69,7 @@ def _zones_for(poses: np.ndarray, single_track: bool, realism: Realism) -> Reali
     centres = movers.mean(axis=0)
     radius = float(np.linalg.norm(movers - centres, axis=-1).max()) + 0.01
     zones = tuple(tuple(float(v) for v in np.mod(c, 0.24)) for c in centres)
-    return Realism.from_option({**_fields(realism), "zone_centres_m": zones, "zone_radius_m": radius})
-
-
-def _fields(realism: Realism) -> dict:
-    return {name: getattr(realism, name) for name in realism.__dataclass_fields__}
+    return dataclasses.replace(realism, zone_centres_m=zones, zone_radius_m=radius)
 
 
 def _error(measured: np.ndarray, commanded: np.ndarray, axis: str) -> float:

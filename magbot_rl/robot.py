@@ -103,8 +103,8 @@ class Mover:
         sim, channels = self._sim, self._sim._mover_channels
         start = channels.q[self.index]
         accepted, refused = sim._shortened(0, start, target)
-        accepted, reason = sim._within_rotation_zones(start, accepted, lambda path: path[:, None, :])
-        refused = refused or bool(reason and np.array_equal(accepted, start) and np.any(target != accepted))
+        accepted, reason, stopped = sim._within_rotation_zones(start, accepted, lambda path: path[:, None, :])
+        refused = refused or stopped
         channels.target[self.index] = accepted
         sim._unchecked_movers[self.index] = False
         return CommandReport(float(np.linalg.norm(target - accepted)), refused, reason=reason)
@@ -249,8 +249,8 @@ class MagBot:
         request[6] = min(max(request[6], 0.0), GEOMETRY.finger_opening_max_m)
         target = to_linkage_coordinates(request, mode, sim.scene.z_m)
         accepted, refused = sim._shortened(1, channel.q[0], target)
-        accepted, reason = sim._within_rotation_zones(channel.q[0], accepted, movers_from_linkage_coordinates)
-        refused = refused or bool(reason and np.array_equal(accepted, channel.q[0]) and np.any(target != accepted))
+        accepted, reason, stopped = sim._within_rotation_zones(channel.q[0], accepted, movers_from_linkage_coordinates)
+        refused = refused or stopped
         self._set_target(accepted)
         self._target_velocity = None
         if velocity is not None and rate.any() and np.array_equal(accepted, target):

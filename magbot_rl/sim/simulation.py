@@ -266,8 +266,7 @@ class Simulation:
             magbot.braking_periods = 0
         self._altitude_target = np.full(len(movers), self.scene.z_m)  # commanded flight altitude of each mover (m)
         self._altitude = self._altitude_target.copy()  # its set-point
-        self._altitude_changing = False  # whether a set-point is still ramping (the controls hold it otherwise)
-        self._altitude_held = False  # whether the last ramp's end still has to be written into the controls
+        self._altitude_stale = False  # whether the controls' altitudes must be rewritten (a command or a ramp)
         self._unchecked_movers = np.zeros(len(movers), dtype=bool)  # free movers under raw (unsafe) commands
         self._mover_fallback = movers.copy()  # where each free mover brakes to when its way is not clear
         self._mover_q = movers.copy()
@@ -358,26 +357,26 @@ class Simulation:
         fraction = segment_fraction(kind, start, end, *arguments, half, extent, holes, obstacles, CORNER_STEP_M)
         return start + fraction * (end - start), fraction == 0.0 and bool(np.any(end != start))
 
-    def _within_rotation_zones(self, start: np.ndarray, end: np.ndarray, to_movers) -> tuple[np.ndarray, str]:
+    def _within_rotation_zones(self, start: np.ndarray, end: np.ndarray, to_movers) -> tuple[np.ndarray, str, bool]:
         """``end`` (channel coordinates) cut back along the straight path from ``start`` to the last of
-        :data:`ZONE_SAMPLES` points before a mover would turn outside realism's rotation zones, and why ("" when
-        nothing was cut; always so without rotation zones). ``to_movers`` maps path points ``(S, D)`` to movers
-        ``(S, M, 3)``."""
+        :data:`ZONE_SAMPLES` points before a mover would turn outside realism's rotation zones, why ("" when
+        nothing was cut; always so without rotation zones), and whether nothing of it was left. ``to_movers`` maps
+        path points ``(S, D)`` to movers ``(S, M, 3)``."""
         realism = self.scene.realism
         if not realism.rotation_zones or np.array_equal(start, end):
-            return end, ""
+            return end, "", False
         path = start + np.linspace(0.0, 1.0, ZONE_SAMPLES)[:, None] * (end - start)
         movers = to_movers(path)
         sample, mover = first_zone_violation(realism, self.scene.layout.tile_size_m, movers, movers[0])
         if sample < 0:
-            return end, ""
+            return end, "", False
         x, y, yaw = movers[sample, mover].tolist()
         reason = (
             f"mover {mover} would turn to {np.degrees(yaw):.1f} deg at ({x:.3f}, {y:.3f}) m, outside the rotation "
             f"zones (within {realism.zone_radius_m} m of {list(realism.zone_centres_m)} m on each tile), where its "
             f"yaw must stay within {np.degrees(realism.free_yaw_rad):.0f} deg of a multiple of 90 deg"
         )
-        return path[sample - 1].copy(), reason
+        return path[sample - 1].copy(), reason, sample == 1  # path[0] is the start
 
     # ------------------------------------------------------------------ docking
     def dock(self, station: int = 0) -> None:
@@ -386,11 +385,9 @@ class Simulation:
 
         ``ValueError``, changing nothing, unless the MagBot is at rest at the station's pose (its set-point) with
         every gear frame within 1 mm across, 2 mm in height and 1 deg of its cradle."""
-        config = self.scene.docking_stations[self._require_index(station, len(self.scene.docking_stations), "station")]
-        magbot = self.magbots[config.magbot]
+        config, magbot, cradles = self._station(station)
         if magbot.docked is not None:
             raise ValueError(f"MagBot {magbot.index} is already docked at station {magbot.docked}")
-        cradles = [self.model.site(f"station{station}/cradle{leg}/hold").id for leg in (1, 2, 3)]
         gears = [self.model.site(f"magbot{magbot.index}/gear{leg}").id for leg in (1, 2, 3)]
         self._require_aligned(gears, cradles, "its leg", f"station {station}'s cradle")
         if np.abs(magbot.mover_velocities()).max() > 1e-3:
@@ -418,8 +415,7 @@ class Simulation:
         count is set to the turn the IK expects for its leg (a relabelling: the same orientation), and the MagBot
         takes gripper commands again from the station's pose. ``ValueError``, changing nothing, otherwise (also for
         ``movers`` that are not three whole mover indices)."""
-        config = self.scene.docking_stations[self._require_index(station, len(self.scene.docking_stations), "station")]
-        magbot = self.magbots[config.magbot]
+        config, magbot, cradles = self._station(station)
         if magbot.docked != station:
             raise ValueError(f"MagBot {magbot.index} is not docked at station {station}")
         own = sorted(3 * magbot.index + leg for leg in range(3))
@@ -430,7 +426,6 @@ class Simulation:
         chosen = tuple(int(k) for k in given) if whole else ()
         if sorted(chosen) != own:
             raise ValueError(f"movers must be an order of MagBot {magbot.index}'s movers {own}, got {movers!r}")
-        cradles = [self.model.site(f"station{station}/cradle{leg}/hold").id for leg in (1, 2, 3)]
         frames = [self.model.site(f"mover{k}/frame").id for k in chosen]
         self._require_aligned(frames, cradles, "mover", f"station {station}'s cradle")
         if np.abs(self.data.qvel[self._index.mover_dof[list(chosen)]]).max() > 1e-3:
@@ -450,6 +445,13 @@ class Simulation:
         self._hold_controls()
         mujoco.mj_forward(self.model, self.data)
         self._measured.clear()
+
+    def _station(self, station: int) -> tuple:
+        """A docking station's config, its MagBot's handle and its cradles' site ids (legs 1..3); ``ValueError`` for a
+        station the scene lacks."""
+        config = self.scene.docking_stations[self._require_index(station, len(self.scene.docking_stations), "station")]
+        cradles = [self.model.site(f"station{station}/cradle{leg}/hold").id for leg in (1, 2, 3)]
+        return config, self.magbots[config.magbot], cradles
 
     def _require_aligned(self, sites: list[int], targets: list[int], what: str, where: str) -> None:
         for i, (site, target) in enumerate(zip(sites, targets), start=1):
@@ -543,12 +545,13 @@ class Simulation:
             self._realism.offset(reference)  # where the tiles really put the movers commanded to the plan
         planar = reference + self._index.planar_yaw_feedforward_s * velocity
         controls[:, self._index.planar_yaw_actuators] = planar.reshape(self.steps_per_period, -1)
-        if self._altitude_changing or self._realism.active or self._altitude_held:
-            ramping = self._altitude_changing
+        if self._altitude_stale or self._realism.active:
+            before = self._altitude
             altitudes = self._altitude_steps()
             controls[:, self._index.mover_actuator[:, 2]] = altitudes
             self._realism.fill_integral_controls(self.model, controls, reference, altitudes)
-            self._altitude_held = ramping  # one more period writes the altitude it came to, held
+            # A period that moved the altitude left a ramp in the controls: the next one rewrites them, held or not.
+            self._altitude_stale = bool((altitudes[-1] != before).any())
         self._realism.delay(controls)
 
     def _altitude_steps(self) -> np.ndarray:
@@ -560,7 +563,6 @@ class Simulation:
         )
         ramp = self._altitude + np.outer(np.arange(1, steps + 1) / steps, offsets)
         self._altitude = ramp[-1].copy()
-        self._altitude_changing = bool((self._altitude != self._altitude_target).any())
         return ramp
 
     def command_flight_altitudes(self, movers: list[int], altitudes_m: np.ndarray) -> None:
@@ -583,7 +585,7 @@ class Simulation:
         if ((altitudes < low) | (altitudes > high)).any():
             raise ValueError(f"flight altitudes must lie in [{low}, {high}] m, got {altitudes.tolist()}")
         self._altitude_target[indices] = altitudes
-        self._altitude_changing = True
+        self._altitude_stale = True
 
     def flight_altitudes(self) -> np.ndarray:
         """Commanded flight altitude of every mover ``(n_movers,)`` (m)."""
