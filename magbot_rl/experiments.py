@@ -361,6 +361,8 @@ DOCKING_LAYOUT = (5, 4)
 STATION_POSE = (0.60, 0.48, 0.39, 0.0, 0.0, 0.0, 0.0)
 PARKING_XY_M = ((0.24, 0.84), (0.96, 0.84), (0.60, 0.84))
 LANE_Y_M = 0.66
+SETTLE_S = 3.0  # long enough for xplanar's yaw (accelerations within its torque) to turn the fingers 8 mm and settle
+CARRIED_M = 0.005  # a picked-up MagBot follows its movers' command to within this (position axes and fingers)
 
 
 def _drive(sim: Simulation, mover: int, waypoints: list, seconds_each: float = 1.0) -> bool:
@@ -379,7 +381,9 @@ def docking(quick: bool = False) -> dict:
     MagBot parks, its movers drive to parking spots, and come back in another order each time (the six orders of the
     three movers in turn: roles switch, as the paper's second pin allows). A drop-off counts where the station takes
     the MagBot and holds it within 1 mm and 1 deg while the movers leave; a pick-up where the movers take it back and
-    it then reaches a pose 50 mm away, fingers 8 mm open, within 1 mm. Any collision fails both."""
+    carry it: it follows a command 50 mm away with the fingers 8 mm open to within CARRIED_M (a leg left in its cradle
+    would hold it back by centimetres). Any collision fails both. How well it then reaches that pose is reported
+    beside it (``pose_error_m``): that is the realism's accuracy, which the accuracy experiment measures."""
     realisms = {"ideal": Realism(), "xplanar_without_zones": Realism.xplanar(rotation_zones=False)}
     result = {"cycles": 3 if quick else 15, "runs": {}}
     for name, realism in realisms.items():
@@ -399,8 +403,11 @@ def _docking_cycles(cycles: int, realism: Realism, label: str) -> dict:
     away = rest + np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0, 0.008])
     cradles = [tuple(xy) for xy in inverse_kinematics(rest, sim.scene.z_m, False)[:, :2].tolist()]
     orders = list(permutations(range(3)))  # which parking spot serves legs 1, 2, 3
-    result = {"drop_offs": 0, "pick_ups": 0, "failures": [], "movers_on_legs": []}
-    _track(sim, lambda t: rest, 2.0)  # settled: xplanar's integral terms take a second or so
+    result = {"drop_offs": 0, "pick_ups": 0, "failures": [], "movers_on_legs": [], "pose_error_m": []}
+    _track(sim, lambda t: rest, SETTLE_S)  # settled: xplanar's integral terms take a second or so
+    _, measured = _track(sim, lambda t: away, SETTLE_S)  # the same move before any docking, for comparison
+    result["pose_error_before_m"] = float(np.linalg.norm(measured[-1, :3] - away[:3]))
+    _track(sim, lambda t: rest, SETTLE_S)
     for cycle in range(cycles):
         try:
             sim.dock(0)
@@ -429,11 +436,12 @@ def _docking_cycles(cycles: int, realism: Realism, label: str) -> dict:
         except ValueError as error:
             result["failures"].append(f"cycle {cycle} pick-up: {error}")
             break
-        _, measured = _track(sim, lambda t: away, 2.0)
+        _, measured = _track(sim, lambda t: away, SETTLE_S)
         reached = np.abs(measured[-1] - away)
-        _track(sim, lambda t: rest, 2.0)
+        result["pose_error_m"].append(float(np.linalg.norm(reached[:3])))
+        _track(sim, lambda t: rest, SETTLE_S)
         collided |= sim.warnings() != {}
-        if not collided and reached[:3].max() < 1e-3 and reached[6] < 1e-3:
+        if not collided and reached[:3].max() < CARRIED_M and reached[6] < CARRIED_M:
             result["pick_ups"] += 1
         else:
             result["failures"].append(f"cycle {cycle} pick-up: off by {reached.round(5).tolist()}, collided {collided}")

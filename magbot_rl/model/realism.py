@@ -99,6 +99,12 @@ class Realism:
     yaw_torque_by_angle: bool = False
     yaw_torque_nm: float = 1.0
     yaw_torque_dip: float = 0.7
+    # With that limit the movers' yaw must be planned within the torque they have: a set-point that needs more makes
+    # the stiff yaw loop (Kp 1000 N m/rad, Kd 5 N m s/rad) saturate and swing hundreds of degrees past it, a limit
+    # cycle the real XPlanar's following-error monitor would stop. The planner's yaw acceleration is capped at
+    # yaw_accel_share of what the weakest torque gives a mover's own yaw inertia (0.3 N m / 0.005 kg m^2 = 60
+    # rad/s^2 by default): the rest is left for the gear trains' loads. The share is an assumption.
+    yaw_accel_share: float = 0.5
     # A temperature state per mover that rises with the yaw torque applied and lowers its limit (the paper: "the
     # higher the temperature, the less torque"): dT/dt = heating * tau**2 - (T - 0) / cooling_time; the limit
     # shrinks by derating_per_k per kelvin above ambient. All three are assumptions.
@@ -116,12 +122,14 @@ class Realism:
     # Mechanical play and compliance: the alpha/beta gear trains (printed gears and toothed belts) as springs of
     # gear_stiffness_nm_per_rad with a dead band of +-gear_play_rad (rad of mover yaw), the finger lead screw with a
     # dead band of +-finger_play_m; Coulomb friction at the gripper's alpha and beta joints (N m) and each finger
-    # slide (N). The paper reports play around alpha's zero and in beta, but no sizes: all are assumptions.
+    # slide (N). The paper reports play around alpha's zero and in beta, but no sizes: all are assumptions. A dead band
+    # leaves the fingers one play behind the side they were driven from, so finger_play_m is fitted to Table II: 0.8 mm
+    # puts the fingers' error (0.71 mm in both modes) mid-way in both modes' factor-of-two bands (0.55 to 1.2 mm do).
     play: bool = False
     gear_play_rad: float = math.radians(0.3)
     gear_stiffness_nm_per_rad: float = 8.0
     gear_damping_nm_s_per_rad: float = 0.05
-    finger_play_m: float = 0.0018
+    finger_play_m: float = 0.0008
     friction: bool = False
     alpha_friction_nm: float = 0.05
     beta_friction_nm: float = 1.5
@@ -178,8 +186,9 @@ class Realism:
         object.__setattr__(self, "zone_centres_m", tuple(tuple(float(v) for v in c) for c in centres))
         if not 0 <= self.yaw_torque_dip < 1:
             raise ValueError(f"Realism.yaw_torque_dip must be in [0, 1), got {self.yaw_torque_dip}")
-        if min(self.cooling_time_s, self.yaw_torque_nm, self.kp_unit_nm_per_rad) <= 0:
-            raise ValueError("Realism.cooling_time_s, yaw_torque_nm and kp_unit_nm_per_rad must be > 0")
+        if min(self.cooling_time_s, self.yaw_torque_nm, self.kp_unit_nm_per_rad, self.yaw_accel_share) <= 0:
+            names = "cooling_time_s, yaw_torque_nm, kp_unit_nm_per_rad and yaw_accel_share"
+            raise ValueError(f"Realism.{names} must be > 0")
         if isinstance(self.randomization, dict):
             object.__setattr__(self, "randomization", Randomization(**self.randomization))
         if not isinstance(self.randomization, Randomization):
@@ -246,6 +255,13 @@ def yaw_torque_limit_nm(realism: Realism, yaw_rad: np.ndarray, temperature_k: np
     if realism.heating:
         limit = limit * np.clip(1.0 - realism.derating_per_k * np.asarray(temperature_k), 0.1, 1.0)
     return limit
+
+
+def yaw_accel_limit_rad_s2(realism: Realism, yaw_inertia_kg_m2: float) -> float:
+    """The yaw acceleration (rad/s^2) the planner may ask of a mover of yaw inertia ``yaw_inertia_kg_m2`` under the
+    yaw torque limit: ``yaw_accel_share`` of the weakest torque (at 45 deg, ambient temperature) over the inertia."""
+    weakest_nm = realism.yaw_torque_nm * (1.0 - realism.yaw_torque_dip)
+    return realism.yaw_accel_share * weakest_nm / yaw_inertia_kg_m2
 
 
 def heated(realism: Realism, temperature_k: np.ndarray, torque_nm: np.ndarray, duration_s: float) -> np.ndarray:

@@ -10,7 +10,7 @@ in the model), and whatever moves things checks everything before it changes any
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -30,7 +30,7 @@ from magbot_rl.model.kinematics import (
     require_finite,
     sample_reachable_poses,
 )
-from magbot_rl.model.realism import first_zone_violation
+from magbot_rl.model.realism import first_zone_violation, yaw_accel_limit_rad_s2
 from magbot_rl.model.scene import (
     CUBE_HALF_SIZE_M,
     MOVER_JOINTS,
@@ -160,6 +160,8 @@ class Simulation:
         self.steps_per_period = int(round(steps))
         self.control_period_s = self.steps_per_period * self.model.opt.timestep
         self._index = _build_index(self.model, self.scene)
+        if self.scene.realism.yaw_torque_by_angle:
+            self.limits = self._within_yaw_torque(self.limits)
         self._contacts = ContactClassifier(self.model, self.scene)
         n_state = mujoco.mj_stateSize(self.model, _STATE_SPEC)
         self._state = np.zeros(n_state)
@@ -180,6 +182,17 @@ class Simulation:
         self._cube_xyz = np.add.outer(np.array(self._index.cube_qpos, dtype=int), np.arange(3)).reshape(-1, 3)
         self._cube_bounds = layout_bounds(self.scene.layout, CUBE_HALF_SIZE_M)
         self.reset(seed)
+
+    def _within_yaw_torque(self, limits: MotionLimits) -> MotionLimits:
+        """``limits`` with the yaw acceleration capped at what the realism's weakest yaw torque allows the movers."""
+        data = mujoco.MjData(self.model)
+        mujoco.mj_forward(self.model, data)
+        dofs = self.model.jnt_dofadr[[self.model.joint(f"mover{k}/gamma").id for k in range(self.scene.n_movers)]]
+        mass_matrix = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, data, mass_matrix)
+        inertia_kg_m2 = float(mass_matrix[dofs, dofs].max())
+        accel = min(limits.yaw_accel_rad_s2, yaw_accel_limit_rad_s2(self.scene.realism, inertia_kg_m2))
+        return replace(limits, yaw_accel_rad_s2=accel)
 
     # ------------------------------------------------------------------ pickling and copying
     def __getstate__(self) -> dict:
