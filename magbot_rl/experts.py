@@ -153,24 +153,21 @@ class PickPlaceExpert:
 class TransportExpert:
     """Wait before each lane until its traffic mover will stay clear of the MagBot's width for the crossing,
     then cross to the next waiting spot; finally move to the goal. Each action is a function of the state: where
-    the gripper is says which lane comes next, and once it has left a waiting spot it goes on."""
+    the gripper is says which lane comes next, and once its movers reach a lane it goes on."""
 
-    CROSSING_S = 1.6  # time the MagBot's movers spend in a lane, from the start of a crossing, with margin
-    BAND_M = 0.345 + 0.0775 + 0.03  # the traffic keeps this far in x from the platform: footprints plus margin
-    SPOTS_Y_M = (TRANSPORT_START_Y_M, 1.163, TRANSPORT_GOAL_Y_M)  # before lane 1, between the lanes, the goal row
+    # Where the gripper waits (y): before lane 1, between the lanes (the MagBot's movers 39 mm clear of both lanes'
+    # traffic footprints), the goal row.
+    SPOTS_Y_M = (TRANSPORT_START_Y_M, 1.149, TRANSPORT_GOAL_Y_M)
+    # Gripper y past which a crossing goes on: there the MagBot's movers reach the lane's traffic footprints (148 and
+    # 39 mm past the two spots). Short of it, a MagBot that overshot its spot while the lane is not clear backs to
+    # the spot.
+    COMMIT_Y_M = (TRANSPORT_START_Y_M + 0.14, 1.149 + 0.035)
 
     def __init__(self, env) -> None:
         self.env = env.unwrapped
 
     def reset(self) -> None:
         pass
-
-    def _clear(self, lane: int, x_platform: float) -> bool:
-        task, time_s = self.env.task, self.env.sim.time_s
-        for t in np.arange(0.0, self.CROSSING_S, 0.04):
-            if abs(task.traffic_schedule(time_s + t)[lane, 0] - x_platform) < self.BAND_M:
-                return False
-        return True
 
     def waypoint(self) -> tuple[np.ndarray, str]:
         """The set-point to head for ``(7,)`` and the name of the step it belongs to."""
@@ -182,8 +179,8 @@ class TransportExpert:
             waypoint[:2] = env.task.goal[:2]
             return waypoint, "to the goal"
         lane = 0 if pose[1] < spots[1] - margin else 1  # the lane ahead
-        started = pose[1] > spots[lane] + margin  # a crossing once started goes on
-        if started or (pose[1] > spots[lane] - margin and self._clear(lane, pose[0])):
+        committed = pose[1] > self.COMMIT_Y_M[lane]  # a crossing in the lane goes on
+        if committed or (pose[1] > spots[lane] - margin and env.task.crossing_waits_s(env.sim)[lane] == 0):
             waypoint[1] = spots[lane + 1]
             return waypoint, f"cross lane {lane + 1}"
         waypoint[1] = spots[lane]
@@ -199,6 +196,10 @@ class SingleTrackExpert:
     function of the state (what the observation shows: the oncoming mover and the time until it sets off)."""
 
     PASSAGE_S = 9.0  # time to get through, with a margin a cloned policy keeps too (7 s did not: it met the mover)
+    # Off the start by more than this (m, in y), a passage goes on; short of it, one that no longer has PASSAGE_S
+    # less SLACK_S (more than the move there takes) backs to the start: a policy drifting off the start while the
+    # oncoming mover is due is sent back, not on.
+    COMMIT_M, SLACK_S = 0.05, 1.0
 
     def __init__(self, env) -> None:
         self.env = env.unwrapped
@@ -206,12 +207,12 @@ class SingleTrackExpert:
     def reset(self) -> None:
         pass
 
-    def _may_go(self) -> bool:
+    def _may_go(self, slack_s: float = 0.0) -> bool:
         task, now = self.env.task, self.env.sim.time_s
         if task.config.corridor_tiles == 2:
             return True  # side by side in single-track mode
         parked = np.allclose(task.oncoming_schedule(now), task.route[-1])
-        return parked or task.depart_s > now + self.PASSAGE_S
+        return parked or task.depart_s > now + self.PASSAGE_S - slack_s
 
     def waypoint(self) -> tuple[np.ndarray, str]:
         """The set-point to head for ``(7,)`` and the name of the step it belongs to."""
@@ -224,8 +225,10 @@ class SingleTrackExpert:
         if ready and abs(pose[1] - CORRIDOR_Y_M) < 0.02:  # the last 2 cm onto the line while setting off along it
             return line(env.task.goal[0] + 0.05, CORRIDOR_Y_M), "through"
         at_start = np.abs(pose[:3] - line(start_x, start_y)[:3]).max() < 5e-3  # 5 mm: a cloned policy hovers
-        if ready and (pose[1] > start_y + 5e-3 or (at_start and self._may_go())):
-            return line(start_x, CORRIDOR_Y_M), "onto the line"  # once off the start, go on
+        off_start = pose[1] - start_y
+        going = off_start > self.COMMIT_M or (off_start > 5e-3 and self._may_go(self.SLACK_S))
+        if ready and (going or (at_start and self._may_go())):
+            return line(start_x, CORRIDOR_Y_M), "onto the line"
         return line(start_x, start_y), "start"
 
     def __call__(self, observation) -> np.ndarray:
