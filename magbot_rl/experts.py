@@ -14,7 +14,7 @@ from magbot_rl.model.kinematics import inverse_kinematics
 from magbot_rl.tasks.pick_place import GRIP_ABOVE_CENTRE_M, PickPlaceTask
 from magbot_rl.tasks.reach import ReachTask
 from magbot_rl.tasks.single_track import CORRIDOR_Y_M, SingleTrackTask
-from magbot_rl.tasks.transport import TRANSPORT_GOAL_Y_M, TRANSPORT_START_Y_M, TransportTask
+from magbot_rl.tasks.transport import CONTINUE_S, TRANSPORT_GOAL_Y_M, TRANSPORT_START_Y_M, TransportTask
 
 CLOSED_ON_CUBE_M = 0.010  # commanded opening when gripping: the pads stop on the 16 mm cube and squeeze it
 LIFT_M = 0.03  # off the start pedestal
@@ -112,7 +112,8 @@ class PickPlaceExpert:
         grip = lambda x, y, z, f, beta=pose[4]: np.array(  # noqa: E731
             [x, y, z + GRIP_ABOVE_CENTRE_M, -np.pi / 2, beta, 0.0, f]
         )
-        turned = not flip or abs(pose[4] - np.pi) < 0.01
+        turned = not flip or abs(pose[4] - np.pi) < 0.02
+        turning = flip and not turned and abs(pose[4]) > 0.05  # a turn under way is finished where it is
         on_goal = np.abs(cube[:2] - goal[:2]).max() < 0.004 and abs(cube[2] - goal[2]) < 0.003
         lowered = np.abs(pose[:3] - grip(*goal, 0.0)[:3]).max() < 1e-3  # at the place pose (the cube may sit askew)
         if turned and (on_goal or lowered):
@@ -126,12 +127,12 @@ class PickPlaceExpert:
             off_goal, below_carry = np.abs(pose[:2] - goal[:2]).max(), carry_z - (pose[2] - GRIP_ABOVE_CENTRE_M)
             if turned and (off_goal < 1e-3 or (off_goal < 4e-3 and below_carry > 2e-3)):
                 return grip(*goal, closed_f), "lower"
-            if below_carry > 5e-3:
+            if below_carry > 5e-3 and not turning:
                 return grip(pose[0], pose[1], carry_z, closed_f), "lift"
             if not turned:  # turn the cube short of the goal: mid-turn the movers' corners stick out
                 x_turn = goal[0] + np.sign(pose[0] - goal[0]) * TURN_BEFORE_GOAL_M
-                if abs(pose[0] - x_turn) < 1e-3:
-                    return grip(x_turn, goal[1], carry_z, closed_f, np.pi), "flip"
+                if turning or abs(pose[0] - x_turn) < 4e-3:
+                    return grip(pose[0] if turning else x_turn, goal[1], carry_z, closed_f, np.pi), "flip"
                 return grip(x_turn, goal[1], carry_z, closed_f), "carry"
             return grip(goal[0], goal[1], carry_z, closed_f), "carry"
         at_cube = grip(*cube, pose[6], 0.0)
@@ -159,8 +160,8 @@ class TransportExpert:
     # traffic footprints), the goal row.
     SPOTS_Y_M = (TRANSPORT_START_Y_M, 1.149, TRANSPORT_GOAL_Y_M)
     # Gripper y past which a crossing goes on: there the MagBot's movers reach the lane's traffic footprints (148 and
-    # 39 mm past the two spots). Short of it, a MagBot that overshot its spot while the lane is not clear backs to
-    # the spot.
+    # 39 mm past the two spots). Short of it, one off its spot goes on while the lane stays clear for CONTINUE_S,
+    # else backs to the spot.
     COMMIT_Y_M = (TRANSPORT_START_Y_M + 0.14, 1.149 + 0.035)
 
     def __init__(self, env) -> None:
@@ -179,8 +180,10 @@ class TransportExpert:
             waypoint[:2] = env.task.goal[:2]
             return waypoint, "to the goal"
         lane = 0 if pose[1] < spots[1] - margin else 1  # the lane ahead
-        committed = pose[1] > self.COMMIT_Y_M[lane]  # a crossing in the lane goes on
-        if committed or (pose[1] > spots[lane] - margin and env.task.crossing_waits_s(env.sim)[lane] == 0):
+        waits, clear = env.task.lane_clearance_s(env.sim)
+        committed = pose[1] > self.COMMIT_Y_M[lane]  # in the lane: go on
+        under_way = pose[1] > spots[lane] + margin and clear[lane] >= CONTINUE_S
+        if committed or under_way or (pose[1] > spots[lane] - margin and waits[lane] == 0):
             waypoint[1] = spots[lane + 1]
             return waypoint, f"cross lane {lane + 1}"
         waypoint[1] = spots[lane]

@@ -248,27 +248,33 @@ def test_pick_place_starts_near_the_ends_of_its_range_stay_on_the_tiles():
     env.close()
 
 
-def test_transport_crossing_waits_match_a_sample_by_sample_search_of_the_schedule():
-    from magbot_rl.tasks.transport import TRAFFIC_RANGE_X_M, WAIT_HORIZON_S, crossing_waits_s
+def test_transport_lane_clearance_matches_a_sample_by_sample_search_of_the_schedule():
+    from magbot_rl.tasks.transport import TRAFFIC_RANGE_X_M, WAIT_HORIZON_S, lane_clearance_s
 
     def bounce(phase, t, speed):  # the triangle wave written out: up the range, then back
         low, high = TRAFFIC_RANGE_X_M
         d = (phase + speed * t) % (2 * (high - low))
         return low + d if d <= high - low else 2 * high - low - d
 
-    def wait(phase, speed, elapsed, x, period=0.04, band=0.4525, crossing=40):
-        for k in range(int(WAIT_HORIZON_S / period)):
-            if all(abs(bounce(phase, elapsed + (k + j) * period, speed) - x) >= band for j in range(crossing)):
-                return k * period
-        return WAIT_HORIZON_S
+    def clear(phase, speed, t, x, band=0.4525):
+        return abs(bounce(phase, t, speed) - x) >= band
+
+    def expected(phase, speed, elapsed, x, period=0.04, crossing=50):
+        samples = int(WAIT_HORIZON_S / period)
+        wait = next((k * period for k in range(samples)
+                     if all(clear(phase, speed, elapsed + (k + j) * period, x) for j in range(crossing))),
+                    WAIT_HORIZON_S)  # fmt: skip
+        clear_for = next((k * period for k in range(samples) if not clear(phase, speed, elapsed + k * period, x)),
+                         WAIT_HORIZON_S)  # fmt: skip
+        return wait, clear_for
 
     rng = np.random.default_rng(3)
     for _ in range(20):
         phases, speeds = rng.uniform(0, 3.36, 2), rng.uniform(0.2, 0.35, 2)
         elapsed, x = rng.uniform(0, 30), rng.uniform(0.8, 1.12)
-        expected = [wait(p, v, elapsed, x) for p, v in zip(phases, speeds)]
-        np.testing.assert_allclose(crossing_waits_s(phases, speeds, elapsed, x, 0.04), expected, atol=1e-9)
-    # The observation's last two entries are these waits, and the expert crosses exactly when its lane's is 0.
+        wanted = np.array([expected(p, v, elapsed, x) for p, v in zip(phases, speeds)]).T
+        np.testing.assert_allclose(lane_clearance_s(phases, speeds, elapsed, x, 0.04), wanted, atol=1e-9)
+    # The observation ends with these four numbers.
     env = gym.make("MagBot/Transport-v0")
     observation, _ = env.reset(seed=5)
-    np.testing.assert_allclose(observation[-2:], env.unwrapped.task.crossing_waits_s(env.unwrapped.sim))
+    np.testing.assert_allclose(observation[-4:], np.concatenate(env.unwrapped.task.lane_clearance_s(env.unwrapped.sim)))

@@ -1,5 +1,5 @@
 # Transport (carry the held cube across two lanes of traffic) learned from the scripted expert: behaviour cloning
-# on its demonstrations and DAgger rounds, no RL steps (SAC gives the policy its form), cubic actions, as
+# on its demonstrations and DAgger rounds (25 of 20 episodes), no RL steps (SAC gives the policy its form), cubic actions, as
 # configs/pickplace_demos.yaml. Record the demonstrations first (seeds 0 to 149, about 3 minutes):
 #   python -m magbot_rl.demos record --env MagBot/Transport-v0 --env-kwargs '{action_curve: cubic}' \
 #       --episodes 150 --noise-std 0.05 --out demos/transport-cubic-v0
@@ -19,8 +19,8 @@ demos:
   path: demos/transport-cubic-v0
   prefill: false  # no RL steps follow
   bc_epochs: 50
-  dagger_rounds: 12
-  dagger_episodes: 10
+  dagger_rounds: 25
+  dagger_episodes: 20
   dagger_epochs: 15
 total_timesteps: 0
 eval:

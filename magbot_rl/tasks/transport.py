@@ -41,9 +41,12 @@ TRANSPORT_START_Y_M, TRANSPORT_GOAL_Y_M = 0.49, 1.713  # gripper (and cube) y at
 CARRY_Z_M = 0.20
 TRANSPORT_X_RANGE_M = (0.80, 1.12)  # range of the start's and the goal's x
 TRAFFIC_SPAN_M = TRAFFIC_RANGE_X_M[1] - TRAFFIC_RANGE_X_M[0]
-CROSSING_S = 1.6  # time the MagBot's movers spend in a lane, from the start of a crossing, with margin
+# A crossing sets off only where the lane's traffic will keep CROSSING_BAND_M clear of the gripper's x for
+# CROSSING_S (the MagBot's movers take about 1.4 s through a lane); one under way goes on while the lane stays clear
+# for CONTINUE_S, else backs to its spot. The margins are for a cloned policy, which is slower and less exact.
+CROSSING_S, CONTINUE_S = 2.0, 1.2
 CROSSING_BAND_M = 0.345 + 0.0775 + 0.03  # the traffic keeps this far in x from the gripper: footprints plus margin
-# How far ahead the crossing waits look (s): a traffic mover's slowest round trip, 2 x 1.68 m at 0.2 m/s, is 16.8 s.
+# How far ahead the lanes are looked at (s): a traffic mover's slowest round trip, 2 x 1.68 m at 0.2 m/s, is 16.8 s.
 WAIT_HORIZON_S = 17.0
 
 
@@ -54,21 +57,23 @@ def traffic_position(phase_m, time_s, speed_m_s):
     return TRAFFIC_RANGE_X_M[0] + np.where(travelled <= TRAFFIC_SPAN_M, travelled, 2 * TRAFFIC_SPAN_M - travelled)
 
 
-def crossing_waits_s(phases_m: np.ndarray, speeds_m_s: np.ndarray, elapsed_s: float, x_m: float,
-                     period_s: float) -> np.ndarray:
-    """Per lane ``(lanes,)``: the seconds, in whole control periods, until its traffic mover (bouncing from
-    ``phases_m`` at ``speeds_m_s``, ``elapsed_s`` after the start) keeps CROSSING_BAND_M clear of ``x_m`` for a
-    whole crossing (CROSSING_S, sampled each period); WAIT_HORIZON_S where that does not happen within it."""
-    window = int(round(CROSSING_S / period_s))
-    times = elapsed_s + period_s * np.arange(int(round(WAIT_HORIZON_S / period_s)) + window)
+def lane_clearance_s(phases_m: np.ndarray, speeds_m_s: np.ndarray, elapsed_s: float, x_m: float,
+                     period_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per lane ``(lanes,)``, for traffic movers bouncing from ``phases_m`` at ``speeds_m_s``, ``elapsed_s`` after
+    the start, sampled each control period: the seconds until a crossing may set off at ``x_m`` (its traffic keeps
+    CROSSING_BAND_M clear for CROSSING_S from then), and how long the lane stays clear from now (0: not clear now).
+    WAIT_HORIZON_S where that does not happen, or lasts, within the horizon."""
+    window, horizon = int(round(CROSSING_S / period_s)), int(round(WAIT_HORIZON_S / period_s))
+    times = elapsed_s + period_s * np.arange(horizon + window)
     x = traffic_position(np.asarray(phases_m)[:, None], times[None], np.asarray(speeds_m_s)[:, None])
-    close = (np.abs(x - x_m) < CROSSING_BAND_M).astype(int)
-    # Crossings starting at each sample: how many close samples the window holds (a sliding sum).
-    counts = np.cumsum(np.pad(close, ((0, 0), (1, 0))), axis=1)
-    blocked = counts[:, window:] - counts[:, :-window]
-    starts = blocked[:, : times.size - window] == 0
-    first = np.where(starts.any(axis=1), starts.argmax(axis=1), -1)
-    return np.where(first >= 0, first * period_s, WAIT_HORIZON_S)
+    close = np.abs(x - x_m) < CROSSING_BAND_M
+
+    def first(flags: np.ndarray) -> np.ndarray:  # seconds to the first True in each row, else the horizon
+        return np.where(flags.any(axis=1), flags.argmax(axis=1) * period_s, WAIT_HORIZON_S)
+
+    counts = np.cumsum(np.pad(close.astype(int), ((0, 0), (1, 0))), axis=1)  # close samples before each sample
+    blocked = counts[:, window:] - counts[:, :-window]  # close samples in the window starting at each sample
+    return first(blocked[:, :horizon] == 0), np.minimum(first(close), WAIT_HORIZON_S)
 
 
 class TransportTask(Task):
@@ -118,12 +123,12 @@ class TransportTask(Task):
         t = time_s - self.start_time
         return np.array([[float(traffic_position(p, t, v)), y] for (p, v), y in zip(self.traffic, TRAFFIC_LANES_Y_M)])
 
-    def crossing_waits_s(self, sim: Simulation) -> np.ndarray:
-        """``(lanes,)``: seconds until each lane's traffic lets the MagBot cross at its gripper set-point's x
-        (:func:`crossing_waits_s`)."""
+    def lane_clearance_s(self, sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
+        """``(lanes,)`` twice: seconds until each lane lets the MagBot set off across it at its gripper set-point's
+        x, and how long it stays clear from now (:func:`lane_clearance_s`)."""
         phases, speeds = np.array(self.traffic).T
         x_m = float(sim.magbots[0].gripper_setpoint()[0])
-        return crossing_waits_s(phases, speeds, sim.time_s - self.start_time, x_m, sim.control_period_s)
+        return lane_clearance_s(phases, speeds, sim.time_s - self.start_time, x_m, sim.control_period_s)
 
     def before_step(self, sim: Simulation, step: int) -> None:
         ahead = self.traffic_schedule(sim.time_s + sim.control_period_s)
@@ -136,14 +141,14 @@ class TransportTask(Task):
     def observation(self, sim: Simulation) -> np.ndarray:
         position, quat = sim.cube_pose()
         traffic = np.concatenate([np.concatenate([m.pose()[:2], m.velocity()[:2]]) for m in sim.free_movers])
-        waits = self.crossing_waits_s(sim)  # the traffic's schedule, as the system that plans it knows it
-        return np.concatenate([position, rotation_6d(quat), self.goal, self.goal - position, traffic, waits])
+        clearance = np.concatenate(self.lane_clearance_s(sim))  # the traffic's schedule, as its planner knows it
+        return np.concatenate([position, rotation_6d(quat), self.goal, self.goal - position, traffic, clearance])
 
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         low = np.concatenate([[-0.5, -0.5, -0.1], -np.ones(6), [-0.5, -0.5, -0.1], -3 * np.ones(3),
-                              np.tile([-0.5, -0.5, -3.0, -3.0], 2), [0.0, 0.0]])  # fmt: skip
+                              np.tile([-0.5, -0.5, -3.0, -3.0], 2), [0.0] * 4])  # fmt: skip
         high = np.concatenate([[2.5, 2.5, 0.6], np.ones(6), [2.5, 2.5, 0.6], 3 * np.ones(3),
-                               np.tile([2.5, 2.5, 3.0, 3.0], 2), [WAIT_HORIZON_S] * 2])  # fmt: skip
+                               np.tile([2.5, 2.5, 3.0, 3.0], 2), [WAIT_HORIZON_S] * 4])  # fmt: skip
         return low, high
 
     def goal_terms(self, achieved: np.ndarray, desired: np.ndarray, success: np.ndarray) -> dict[str, np.ndarray]:
