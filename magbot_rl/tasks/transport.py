@@ -57,8 +57,9 @@ def traffic_position(phase_m, time_s, speed_m_s):
     return TRAFFIC_RANGE_X_M[0] + np.where(travelled <= TRAFFIC_SPAN_M, travelled, 2 * TRAFFIC_SPAN_M - travelled)
 
 
-def lane_clearance_s(phases_m: np.ndarray, speeds_m_s: np.ndarray, elapsed_s: float, x_m: float,
-                     period_s: float) -> tuple[np.ndarray, np.ndarray]:
+def lane_clearance_s(
+    phases_m: np.ndarray, speeds_m_s: np.ndarray, elapsed_s: float, x_m: float, period_s: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Per lane ``(lanes,)``, for traffic movers bouncing from ``phases_m`` at ``speeds_m_s``, ``elapsed_s`` after
     the start, sampled each control period: the seconds until a crossing may set off at ``x_m`` (its traffic keeps
     CROSSING_BAND_M clear for CROSSING_S from then), and how long the lane stays clear from now (0: not clear now).
