@@ -1,8 +1,8 @@
 # Transport (carry the cube across two lanes of traffic) with SAC.
 # Budget: 50,000 env steps, 2445 s on the 2-core CPU machine (three other trainings beside it).
-# Result: eval.py on the run (its best model, committed as docs/results/transport_sac): 50 % success over 50
-# deterministic episodes (95 % CI 36.6 to 63.4 %), 4.05 s per success (the scripted expert: 100 %, 7.26 s); the
-# failures are collisions with the traffic (0.50 per episode).
+# Result: eval.py on the run (its best model): 50 % success over 50 deterministic episodes (95 % CI 36.6 to 63.4 %),
+# 4.05 s per success (the scripted expert: 100 %, 7.26 s); the failures are collisions with the traffic (0.50 per
+# episode). Was committed as docs/results/transport_sac; removed when the observation gained the traffic's schedule.
 env:
   id: MagBot/Transport-v0
   kwargs: {action_mode: gripper}

@@ -38,6 +38,6 @@ demos:
   bc_epochs: 50
   bc_batch_size: 256
   bc_learning_rate: 0.001
-  dagger_rounds: 12
-  dagger_episodes: 10
+  dagger_rounds: 25
+  dagger_episodes: 20
   dagger_epochs: 15
