@@ -174,7 +174,7 @@ def test_reach_and_traffic_options_take_effect():
     sim = env.unwrapped.sim
     np.testing.assert_allclose([m.pose()[0] for m in sim.free_movers], [0.12, 1.12], atol=1e-9)  # 0, 1 m along
     np.testing.assert_allclose(sim.magbots[0].gripper_target()[0], 0.9)
-    np.testing.assert_allclose(obs[-14:-11], [1.0, TRANSPORT_GOAL_Y_M, 0.2], atol=1e-6)  # the goal, observed
+    np.testing.assert_allclose(obs[-18:-15], [1.0, TRANSPORT_GOAL_Y_M, 0.2], atol=1e-6)  # the goal, observed
     for _ in range(25):  # 1 s holding still: the traffic moves up in x at its pinned speeds
         env.step(np.zeros(env.action_space.shape))
     np.testing.assert_allclose([m.velocity()[0] for m in sim.free_movers], [0.2, 0.4], atol=0.01)
