@@ -3,9 +3,10 @@ its cost (train_freq, gradient_steps, batch size, several envs, torch threads), 
 
 Each variant is the suite's own path (``config_from_dict`` -> ``build_vec_env`` -> ``build_model``, as train.py
 builds a run) on one task. The off-policy ones first fill ``learning_starts`` (not timed), then ``--steps`` env
-steps are timed with learning on; PPO's are timed whole (its updates come every n_steps). "env alone" steps the
-same vector env with random actions. Every step counts, failed episodes included. The variants run one after the
-other in each repeat (interleaved, so that all share the machine's load of the moment); the table gives medians.
+steps are timed with learning on. PPO's are timed in whole rollouts of n_steps per env with their updates, and
+the steps it took are counted. "env alone" steps the same vector env with random actions. Every step counts,
+failed episodes included. The variants run one after the other in each repeat (interleaved, so that all share the
+machine's load of the moment); the table gives medians.
 Run: ``python benchmarks/bench_training.py [--env MagBot/Reach-v0] [--steps 2000] [--repeats 2] [--only SAC]``.
 """
 
@@ -63,17 +64,18 @@ def steps_per_second(env_id: str, label: str, steps: int) -> float:
         model.tensorboard_log = None
         if off_policy:
             model.learn(LEARNING_STARTS)  # the buffer's first transitions, no updates: not timed
-        begin = time.perf_counter()
+        before, begin = model.num_timesteps, time.perf_counter()
         model.learn(steps, reset_num_timesteps=not off_policy)
         elapsed = time.perf_counter() - begin
+        done = model.num_timesteps - before  # PPO collects whole rollouts: more than asked where steps < n_steps
     venv.close()
-    return steps / elapsed
+    return done / elapsed
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--env", default="MagBot/Reach-v0")
-    parser.add_argument("--steps", type=int, default=2000, help="timed env steps per variant (PPO: use >= 2048)")
+    parser.add_argument("--steps", type=int, default=2000, help="timed env steps per variant (PPO: whole rollouts)")
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--only", default="", help="run only the variants whose label starts with this")
     args = parser.parse_args()
