@@ -362,7 +362,8 @@ STATION_POSE = (0.60, 0.48, 0.39, 0.0, 0.0, 0.0, 0.0)
 PARKING_XY_M = ((0.24, 0.84), (0.96, 0.84), (0.60, 0.84))
 LANE_Y_M = 0.66
 SETTLE_S = 3.0  # long enough for xplanar's yaw (accelerations within its torque) to turn the fingers 8 mm and settle
-CARRIED_M = 0.005  # a picked-up MagBot follows its movers' command to within this (position axes and fingers)
+CARRIED_M = 0.005  # a picked-up MagBot follows its movers' command to within this on the position axes
+CARRIED_FINGERS_M = 0.002  # and its fingers open to within this (xplanar's dead band leaves 0.8 mm)
 
 
 def _drive(sim: Simulation, mover: int, waypoints: list, seconds_each: float = 1.0) -> bool:
@@ -381,9 +382,10 @@ def docking(quick: bool = False) -> dict:
     MagBot parks, its movers drive to parking spots, and come back in another order each time (the six orders of the
     three movers in turn: roles switch, as the paper's second pin allows). A drop-off counts where the station takes
     the MagBot and holds it within 1 mm and 1 deg while the movers leave; a pick-up where the movers take it back and
-    carry it: it follows a command 50 mm away with the fingers 8 mm open to within CARRIED_M (a leg left in its cradle
-    would hold it back by centimetres). Any collision fails both. How well it then reaches that pose is reported
-    beside it (``pose_error_m``): that is the realism's accuracy, which the accuracy experiment measures."""
+    carry it: it follows a command 50 mm away to within CARRIED_M (a leg left in its cradle would hold it back by
+    centimetres) and opens its fingers 8 mm to within CARRIED_FINGERS_M. Any collision or MuJoCo warning in a cycle
+    fails both. How well it then reaches that pose is reported beside it (``pose_error_m``): that is the realism's
+    accuracy, which the accuracy experiment measures."""
     realisms = {"ideal": Realism(), "xplanar_without_zones": Realism.xplanar(rotation_zones=False)}
     result = {"cycles": 3 if quick else 15, "runs": {}}
     for name, realism in realisms.items():
@@ -409,6 +411,7 @@ def _docking_cycles(cycles: int, realism: Realism, label: str) -> dict:
     result["pose_error_before_m"] = float(np.linalg.norm(measured[-1, :3] - away[:3]))
     _track(sim, lambda t: rest, SETTLE_S)
     for cycle in range(cycles):
+        warnings_before = sim.warnings()  # counted since the reset: a cycle fails on its own warnings only
         try:
             sim.dock(0)
         except ValueError as error:
@@ -440,8 +443,8 @@ def _docking_cycles(cycles: int, realism: Realism, label: str) -> dict:
         reached = np.abs(measured[-1] - away)
         result["pose_error_m"].append(float(np.linalg.norm(reached[:3])))
         _track(sim, lambda t: rest, SETTLE_S)
-        collided |= sim.warnings() != {}
-        if not collided and reached[:3].max() < CARRIED_M and reached[6] < CARRIED_M:
+        collided |= sim.warnings() != warnings_before
+        if not collided and reached[:3].max() < CARRIED_M and reached[6] < CARRIED_FINGERS_M:
             result["pick_ups"] += 1
         else:
             result["failures"].append(f"cycle {cycle} pick-up: off by {reached.round(5).tolist()}, collided {collided}")

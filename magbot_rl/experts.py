@@ -159,9 +159,9 @@ class TransportExpert:
     # Where the gripper waits (y): before lane 1, between the lanes (the MagBot's movers 39 mm clear of both lanes'
     # traffic footprints), the goal row.
     SPOTS_Y_M = (TRANSPORT_START_Y_M, 1.149, TRANSPORT_GOAL_Y_M)
-    # Gripper y past which a crossing goes on: there the MagBot's movers reach the lane's traffic footprints (148 and
-    # 39 mm past the two spots). Short of it, one off its spot goes on while the lane stays clear for CONTINUE_S,
-    # else backs to the spot.
+    # Gripper y past which a crossing goes on: 8 and 4 mm short of where the MagBot's movers reach the lane's traffic
+    # footprints (148 and 39 mm past the two spots). Short of it, one off its spot goes on while the lane stays clear
+    # for CONTINUE_S, else backs to the spot.
     COMMIT_Y_M = (TRANSPORT_START_Y_M + 0.14, 1.149 + 0.035)
 
     def __init__(self, env) -> None:

@@ -274,7 +274,8 @@ def test_transport_lane_clearance_matches_a_sample_by_sample_search_of_the_sched
         elapsed, x = rng.uniform(0, 30), rng.uniform(0.8, 1.12)
         wanted = np.array([expected(p, v, elapsed, x) for p, v in zip(phases, speeds)]).T
         np.testing.assert_allclose(lane_clearance_s(phases, speeds, elapsed, x, 0.04), wanted, atol=1e-9)
-    # The observation ends with these four numbers.
+    # The observation ends with these four numbers, inside its bounds.
     env = gym.make("MagBot/Transport-v0")
     observation, _ = env.reset(seed=5)
     np.testing.assert_allclose(observation[-4:], np.concatenate(env.unwrapped.task.lane_clearance_s(env.unwrapped.sim)))
+    assert ((observation[-4:] >= 0) & (observation[-4:] <= WAIT_HORIZON_S)).all()

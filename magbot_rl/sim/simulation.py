@@ -191,7 +191,8 @@ class Simulation:
         mass_matrix = np.zeros((self.model.nv, self.model.nv))
         mujoco.mj_fullM(self.model, data, mass_matrix)
         inertia_kg_m2 = float(mass_matrix[dofs, dofs].max())
-        accel = min(limits.yaw_accel_rad_s2, yaw_accel_limit_rad_s2(self.scene.realism, inertia_kg_m2))
+        actuator_nm = self.scene.mover_yaw_torque_nm
+        accel = min(limits.yaw_accel_rad_s2, yaw_accel_limit_rad_s2(self.scene.realism, inertia_kg_m2, actuator_nm))
         return replace(limits, yaw_accel_rad_s2=accel)
 
     # ------------------------------------------------------------------ pickling and copying

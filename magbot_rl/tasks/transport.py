@@ -46,7 +46,9 @@ TRAFFIC_SPAN_M = TRAFFIC_RANGE_X_M[1] - TRAFFIC_RANGE_X_M[0]
 # for CONTINUE_S, else backs to its spot. The margins are for a cloned policy, which is slower and less exact.
 CROSSING_S, CONTINUE_S = 2.0, 1.2
 CROSSING_BAND_M = 0.345 + 0.0775 + 0.03  # the traffic keeps this far in x from the gripper: footprints plus margin
-# How far ahead the lanes are looked at (s): a traffic mover's slowest round trip, 2 x 1.68 m at 0.2 m/s, is 16.8 s.
+# How far ahead the lanes are looked at (s): a traffic mover's slowest round trip at the task's default speeds, 2 x
+# 1.68 m at 0.2 m/s, is 16.8 s. Slower traffic (the options allow 0.05 m/s) can show the horizon, "not within it",
+# for a lane that clears later.
 WAIT_HORIZON_S = 17.0
 
 
