@@ -124,7 +124,7 @@ class Realism:
     # dead band of +-finger_play_m; Coulomb friction at the gripper's alpha and beta joints (N m) and each finger
     # slide (N). The paper reports play around alpha's zero and in beta, but no sizes: all are assumptions. A dead band
     # leaves the fingers one play behind the side they were driven from, so finger_play_m is fitted to Table II: 0.8 mm
-    # puts the fingers' error (0.71 mm in both modes) mid-way in both modes' factor-of-two bands (0.55 to 1.2 mm do).
+    # puts the fingers' error (0.71 mm in both modes) mid-way in both modes' factor-of-two bands (0.55-1.0 mm did).
     play: bool = False
     gear_play_rad: float = math.radians(0.3)
     gear_stiffness_nm_per_rad: float = 8.0
