@@ -261,7 +261,7 @@ def yaw_accel_limit_rad_s2(realism: Realism, yaw_inertia_kg_m2: float, actuator_
     """The yaw acceleration (rad/s^2) the planner may ask of a mover of yaw inertia ``yaw_inertia_kg_m2`` under the
     yaw torque limit: ``yaw_accel_share`` of the weakest torque (at 45 deg, ambient temperature; at most the yaw
     actuator's own ``actuator_nm``) over the inertia. Heating's derating is not counted: the share leaves room."""
-    weakest_nm = min(realism.yaw_torque_nm * (1.0 - realism.yaw_torque_dip), actuator_nm)
+    weakest_nm = min(float(yaw_torque_limit_nm(realism, math.pi / 4, 0.0)), actuator_nm)
     return realism.yaw_accel_share * weakest_nm / yaw_inertia_kg_m2
 
 

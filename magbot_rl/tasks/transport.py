@@ -110,11 +110,11 @@ class TransportTask(Task):
                           for _ in TRAFFIC_LANES_Y_M])  # fmt: skip
         phases = options.get("traffic_phase_m", drawn[:, 0])
         speeds = options.get("traffic_speed_m_s", drawn[:, 1])
-        self.traffic = list(zip(phases.tolist(), speeds.tolist()))
+        self._phases_m, self._speeds_m_s = np.asarray(phases, dtype=float), np.asarray(speeds, dtype=float)
         goal_x = float(options.get("goal_x_m", rng.uniform(*TRANSPORT_X_RANGE_M)))
         # Start the traffic where its schedule has it, and hold the cube.
-        starts = np.array([[float(traffic_position(p, 0.0, v)), y, 0.0]
-                           for (p, v), y in zip(self.traffic, TRAFFIC_LANES_Y_M)])  # fmt: skip
+        x = traffic_position(self._phases_m, 0.0, self._speeds_m_s)
+        starts = np.column_stack([x, TRAFFIC_LANES_Y_M, np.zeros_like(x)])
         sim.reset(magbot_poses=gripper[None], free_movers=starts)
         sim.grip_cube()
         self.goal = np.array([goal_x, TRANSPORT_GOAL_Y_M, CARRY_Z_M])
@@ -123,15 +123,15 @@ class TransportTask(Task):
 
     def traffic_schedule(self, time_s: float) -> np.ndarray:
         """Where the traffic movers are planned to be at simulated time ``time_s``: ``(lanes, 2)``."""
-        t = time_s - self.start_time
-        return np.array([[float(traffic_position(p, t, v)), y] for (p, v), y in zip(self.traffic, TRAFFIC_LANES_Y_M)])
+        x = traffic_position(self._phases_m, time_s - self.start_time, self._speeds_m_s)
+        return np.column_stack([x, TRAFFIC_LANES_Y_M])
 
     def lane_clearance_s(self, sim: Simulation) -> tuple[np.ndarray, np.ndarray]:
         """``(lanes,)`` twice: seconds until each lane lets the MagBot set off across it at its gripper set-point's
         x, and how long it stays clear from now (:func:`lane_clearance_s`)."""
-        phases, speeds = np.array(self.traffic).T
         x_m = float(sim.magbots[0].gripper_setpoint()[0])
-        return lane_clearance_s(phases, speeds, sim.time_s - self.start_time, x_m, sim.control_period_s)
+        elapsed_s = sim.time_s - self.start_time
+        return lane_clearance_s(self._phases_m, self._speeds_m_s, elapsed_s, x_m, sim.control_period_s)
 
     def before_step(self, sim: Simulation, step: int) -> None:
         ahead = self.traffic_schedule(sim.time_s + sim.control_period_s)
