@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import copy
 import os
-from collections.abc import Callable, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor, wait
+from collections.abc import Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 
 import gymnasium as gym
 import numpy as np
@@ -46,6 +46,35 @@ def _count(name: str, value, low: int, none_allowed: bool = False) -> int | None
         allowed = f"{'None or ' if none_allowed else ''}an integer >= {low}"
         raise ValueError(f"{name} must be {allowed}, got {value!r}")
     return int(value)
+
+
+def batched_infos(infos: Sequence[dict | None], num_envs: int) -> dict:
+    """The envs' infos (None: an env with none) batched as Gymnasium's ``VectorEnv._add_info`` batches them one
+    env after another: per key (nested dicts recursively) an array of ``num_envs`` whose type the first env holding
+    the key decides (``final_obs`` always an object array), and a bool mask ``_<key>`` of the envs holding it."""
+    present = [(i, info) for i, info in enumerate(infos) if info]
+    batched: dict = {}
+    for key in dict.fromkeys(k for _, info in present for k in info):
+        holders = [(i, info[key]) for i, info in present if key in info]
+        first = holders[0][1]
+        if isinstance(first, dict) and key != "final_obs":
+            nested = [None] * num_envs
+            for i, value in holders:
+                nested[i] = value
+            array = batched_infos(nested, num_envs)
+        else:
+            if key == "final_obs" or not (type(first) in (int, float, bool) or isinstance(first, np.number | np.ndarray)):
+                array = np.full(num_envs, None, dtype=object)
+            elif isinstance(first, np.ndarray):
+                array = np.zeros((num_envs, *first.shape), dtype=first.dtype)
+            else:
+                array = np.zeros(num_envs, dtype=type(first))
+            for i, value in holders:
+                array[i] = value
+        mask = np.zeros(num_envs, dtype=np.bool_)
+        mask[[i for i, _ in holders]] = True
+        batched[key], batched[f"_{key}"] = array, mask
+    return batched
 
 
 class MagBotVectorEnv(gym.vector.VectorEnv):
@@ -108,12 +137,11 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 raise ValueError(f"options['reset_mask'] must have shape ({self.num_envs},), got {mask.shape}")
             if not mask.any():
                 raise ValueError("options['reset_mask'] must be True for at least one env")
-        infos: dict = {}
+        infos: list[dict | None] = [None] * self.num_envs
         observations = list(gym.vector.utils.iterate(self.observation_space, self._observations))  # others keep theirs
         for i in np.flatnonzero(mask):
-            observations[i], info = self._reset_env(i, seeds[i], options)
-            infos = self._add_info(infos, info, i)
-        return self._batch(observations), infos
+            observations[i], infos[i] = self._reset_env(i, seeds[i], options)
+        return self._batch(observations), batched_infos(infos, self.num_envs)
 
     def _seeds(self, seed) -> list:
         if seed is None:
@@ -135,23 +163,20 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
     def step(self, actions):
         """One control period of every env; autoreset as ``autoreset_mode`` says. Returns batched
         ``observations, rewards (N,) float64, terminations (N,), truncations (N,), infos``."""
-        infos: dict = {}
-
-        def batch_info(i: int, step: Step) -> None:  # while later envs' physics still runs
-            nonlocal infos
-            infos = self._add_info(infos, step[4], i)
-
-        steps = self.step_each(actions, batch_info)
+        steps = self.step_each(actions)
         observations = self._batch([s[0] for s in steps])
         rewards = np.array([s[1] for s in steps], dtype=np.float64)
         terminations = np.array([s[2] for s in steps], dtype=np.bool_)
         truncations = np.array([s[3] for s in steps], dtype=np.bool_)
-        return observations, rewards, terminations, truncations, infos
+        return observations, rewards, terminations, truncations, batched_infos([s[4] for s in steps], self.num_envs)
 
-    def step_each(self, actions, each: Callable[[int, Step], None] | None = None) -> list[Step]:
+    def step_each(self, actions) -> list[Step]:
         """What :meth:`step` returns, per env: ``(observation, reward, terminated, truncated, info)``. Where an
-        env ends, SAME_STEP mode resets it and puts ``final_obs`` and ``final_info`` in its info. ``each(i,
-        step)`` is called on each env's step as soon as it is there, in the order of the envs."""
+        env ends, SAME_STEP mode resets it and puts ``final_obs`` and ``final_info`` in its info.
+
+        The calling thread does all the Python (commands and plans, then outcomes) and physics only where it has
+        no Python to do: it reads any env whose period has run before it runs a period no worker has started
+        (the last queued first), so that the pool's workers are idle as little as possible."""
         if self.closed:
             raise RuntimeError("the vector env is closed")
         if not self._started.all():
@@ -166,28 +191,32 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 f"envs {np.flatnonzero(self._ended).tolist()} have ended: with autoreset_mode DISABLED, reset them "
                 "(reset(options={'reset_mask': ...})) before the next step"
             )
-        reports, running, results = {}, {}, []
-        stepping = np.flatnonzero(~resetting)
+        reports, running, results = {}, {}, {}
         try:
-            for i in stepping:  # each env's commands, then its physics in the pool while the next one plans
+            for i in np.flatnonzero(~resetting):  # each env's commands, then its physics in the pool
                 env = self.envs[i]
                 reports[i] = env._command(actions[i])
                 env.sim.begin_period()
-                running[i] = self._run(env.sim, inline=i == stepping[-1])
-            unstarted = list(stepping[:-1])  # the calling thread runs those from the end rather than wait idle
-            for i in range(self.num_envs):
-                while i in running and not running[i].done() and unstarted:
-                    j = unstarted.pop()
-                    if running[j].cancel():  # no worker has taken it yet
+                running[i] = self._run(env.sim, inline=False)
+            queued = list(running)  # periods a worker may not have started yet
+            while len(results) < self.num_envs:
+                ready = [i for i in range(self.num_envs) if i not in results and (i not in running or running[i].done())]
+                for i in ready:
+                    results[i] = self._finish(i, reports.get(i), running.get(i))
+                if ready:
+                    continue
+                while queued:
+                    j = queued.pop()
+                    if running[j].cancel():  # no worker has taken it: run it here rather than wait idle
                         running[j] = self._run(self.envs[j].sim, inline=True)
-                results.append(self._finish(i, reports.get(i), running.get(i)))
-                if each is not None:
-                    each(i, results[-1])
-            return results
+                        break
+                else:
+                    wait([f for i, f in running.items() if i not in results], return_when=FIRST_COMPLETED)
+            return [results[i] for i in range(self.num_envs)]
         except BaseException:
             wait(running.values())  # never leave a period running
             for i in running:  # envs whose period ran but was not read: only a reset makes them whole again
-                if i >= len(results):
+                if i not in results:
                     self._started[i] = False
             raise
 
@@ -218,18 +247,20 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         done.set_result(None)
         return done
 
-    def _checked_actions(self, actions, acting: np.ndarray) -> list[np.ndarray]:
-        """One action per env, those of the ``acting`` envs (the others reset and ignore theirs, as in
+    def _checked_actions(self, actions, acting: np.ndarray) -> np.ndarray:
+        """One action per env ``(N, A)``, those of the ``acting`` envs (the others reset and ignore theirs, as in
         SyncVectorEnv) each checked as the env checks it, before any env moves."""
-        actions = list(gym.vector.utils.iterate(self.action_space, actions))
-        if len(actions) != self.num_envs:
-            raise ValueError(f"actions must hold one action per env ({self.num_envs}), got {len(actions)}")
-        for i in np.flatnonzero(acting):
+        batch = np.asarray(actions, dtype=float)
+        if batch.ndim == 0 or len(batch) != self.num_envs:
+            raise ValueError(f"actions must hold one action per env ({self.num_envs}), got {np.shape(actions)}")
+        if batch.shape[1:] == self.single_action_space.shape and np.isfinite(batch[acting]).all():
+            return batch
+        for i in np.flatnonzero(acting):  # the first bad one, in the env's own words
             try:
-                validated_action(actions[i], self.single_action_space)
+                validated_action(batch[i], self.single_action_space)
             except ValueError as error:
                 raise ValueError(f"env {i}: {error}") from None
-        return actions
+        return batch
 
     def _batch(self, observations: list):
         self._observations = concatenate(

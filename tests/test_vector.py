@@ -119,8 +119,9 @@ def test_a_step_that_raises_leaves_no_half_stepped_env(monkeypatch):
     with pytest.raises(KeyError, match="a bug in a task"):
         native.step(np.zeros(native.action_space.shape, np.float32))
     monkeypatch.setattr(native.envs[1], "_outcome", outcome)
-    with pytest.raises(RuntimeError, match=r"envs \[1, 2\] have not been reset since .* a step raised"):
-        native.step(np.zeros(native.action_space.shape, np.float32))  # env 1's period ran but was never read
+    # env 1's period ran but was never read; env 2 is read before or after env 1, as its period ends
+    with pytest.raises(RuntimeError, match=r"envs \[1(, 2)?\] have not been reset since .* a step raised"):
+        native.step(np.zeros(native.action_space.shape, np.float32))
     native.reset(seed=0)
     native.step(np.zeros(native.action_space.shape, np.float32))
     native.close()
