@@ -3,7 +3,8 @@
 The scripted expert runs ``--episodes`` episodes of MagBot/Reach-v0 and of MagBot/PickPlace-v0 (seeds 1000..); every
 episode's start state and the controls of all its physics steps are recorded, then replayed open loop with plain
 ``mj_step`` on two models of the same scene: as built, and as built before (:func:`previous_spec`: MagBot legs
-colliding with the tiles, the cube as two colliding halves, constraint islands on). Printed per scene:
+colliding with the tiles, the cube as two colliding halves, constraint islands on, one collision box per tile).
+Printed per scene:
 
 - steps per second of one core (CPU time of this thread), old and new, and the speed-up: the median of the ratios
   of 500-step chunks run back to back on both models, so that both see the machine's load of the moment;
@@ -60,13 +61,15 @@ def _role(name: str) -> str | None:
 
 def previous_spec(config: SceneConfig) -> mujoco.MjSpec:
     """The scene of ``config`` with the physics settings it had before issue 13 part 5: every MagBot part collides
-    with the tiles, each cube collides as its two halves (2 g each, the box's contact parameters), and MuJoCo
-    finds constraint islands. Bodies, joints, masses and names are those of :func:`build_spec`."""
+    with the tiles, each tile collides as its own box (not one box per block of tiles), each cube collides as its
+    two halves (2 g each, the box's contact parameters), and MuJoCo finds constraint islands. Bodies, joints, masses and names are those of :func:`build_spec`."""
     spec = build_spec(config)
     spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
     for geom in spec.geoms:
         role = _role(geom.name)
-        if role is not None and (geom.contype or geom.conaffinity):
+        if geom.name.startswith("tiles/block"):
+            geom.contype = geom.conaffinity = 0
+        elif role is not None and (geom.contype or geom.conaffinity or geom.name.endswith("/surface")):
             geom.contype, geom.conaffinity = _PREVIOUS_BITS[role]
     for c in range(len(config.cubes)):
         box = spec.geom(f"cube{c}/box")
@@ -294,7 +297,8 @@ def main() -> None:
                 f"  same controls, {name} vs old: gripper point within {gripper * 1e3:.4f} mm, cube {cube * 1e3:.4f} mm"
             )
     if not args.replay_only:
-        print("\nold: MagBot legs collide with the tiles, the cube collides as two halves, constraint islands on")
+        print("\nold: MagBot legs collide with the tiles, one collision box per tile, the cube collides as two halves, "
+              "constraint islands on")
         for name in args.try_ or ():
             print(f"{name}: {TRIALS[name][0]}")
 

@@ -138,3 +138,36 @@ def test_islands_are_skipped_only_with_a_single_agent():
     assert build_model(SceneConfig(magbots=(), free_movers=((0.2, 0.2, 0.0),))).opt.disableflags & island
     two = SceneConfig(magbots=(), free_movers=((0.2, 0.2, 0.0), (0.6, 0.4, 0.0)))
     assert not build_model(two).opt.disableflags & island
+
+
+@pytest.mark.parametrize(
+    "layout",
+    [TileLayout.grid(), TileLayout.grid(5, 4, holes=((1, 1), (3, 0), (3, 3))), TileLayout(((True, False), (True, True)))],
+    ids=["4x3", "5x4_with_holes", "L"],
+)
+def test_the_tiles_collide_as_blocks_that_cover_exactly_the_tiles(layout):
+    """The collision boxes of the tile blocks cover a point of the plane where a tile lies under it and nowhere
+    else (checked at random points 1 mm or more from any tile edge), at the tiles' top face z = 0 and their 5 cm
+    depth, with the tiles' contact bits; the tiles' own boxes are drawn only."""
+    model = build_model(SceneConfig(layout=layout, magbots=()))
+    blocks = [g for g in range(model.ngeom) if model.geom(g).name.startswith("tiles/block")]
+    assert len(blocks) == len(layout.rectangles) <= layout.mask.sum()
+    for g in range(model.ngeom):
+        if model.geom(g).name.endswith("/surface"):
+            assert model.geom_contype[g] == model.geom_conaffinity[g] == 0
+    for g in blocks:
+        assert (model.geom_contype[g], model.geom_conaffinity[g]) == (1, 30)  # tiles: 1; movers, MagBot, pads, objects
+        np.testing.assert_allclose(model.geom_pos[g][2] + model.geom_size[g][2], 0.0, atol=1e-12)
+        np.testing.assert_allclose(model.geom_size[g][2], 0.025)
+    pitch = layout.tile_size_m
+    points = np.random.default_rng(0).uniform(-0.05, 1.0, (4000, 2)) * np.array(layout.size_m) * 1.1
+    offset = np.abs((points / pitch + 0.5) % 1.0 - 0.5) * pitch  # distance to the nearest grid line
+    points = points[(offset > 0.001).all(axis=1)]
+    for x, y in points:
+        inside = [
+            abs(x - model.geom_pos[g][0]) <= model.geom_size[g][0] and abs(y - model.geom_pos[g][1]) <= model.geom_size[g][1]
+            for g in blocks
+        ]
+        i, j = int(np.floor(x / pitch)), int(np.floor(y / pitch))
+        on_tile = 0 <= i < layout.mask.shape[0] and 0 <= j < layout.mask.shape[1] and bool(layout.mask[i, j])
+        assert sum(inside) == int(on_tile), (x, y)

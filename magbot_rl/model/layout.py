@@ -61,6 +61,23 @@ class TileLayout:
         centres = (np.argwhere(~self.mask) + 0.5) * self.tile_size_m
         return np.column_stack([centres, np.full((len(centres), 2), self.tile_size_m / 2)]).reshape(-1, 4)
 
+    @cached_property
+    def rectangles(self) -> tuple[tuple[int, int, int, int], ...]:
+        """The tiles as few axis-aligned blocks ``(i0, j0, i1, j1)`` (tile indices, the ends exclusive) that cover
+        them exactly, none overlapping: each run of tiles along y, joined with the identical runs of the
+        neighbouring columns in x. A 4 x 3 grid is one block."""
+        runs = []  # per column i: its runs (j0, j1)
+        for column in self.mask:
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], column.astype(int), [0]])))
+            runs.append(set(zip(edges[::2].tolist(), edges[1::2].tolist())))
+        blocks, open_blocks = [], {}  # open: run -> first column
+        for i, column_runs in enumerate([*runs, set()]):
+            for run in sorted(set(open_blocks) - column_runs):
+                blocks.append((open_blocks.pop(run), run[0], i, run[1]))
+            for run in column_runs - set(open_blocks):
+                open_blocks[run] = i
+        return tuple(sorted(blocks))
+
     def footprints_on_tiles(self, poses: np.ndarray, size_m: float = MOVER.mover_size_m) -> np.ndarray:
         """Whether square footprints at ``poses`` ``(..., 3)`` of x, y (m), yaw (rad) lie wholly on tiles ``(...)``.
 
