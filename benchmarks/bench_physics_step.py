@@ -62,7 +62,8 @@ def _role(name: str) -> str | None:
 def previous_spec(config: SceneConfig) -> mujoco.MjSpec:
     """The scene of ``config`` with the physics settings it had before issue 13 part 5: every MagBot part collides
     with the tiles, each tile collides as its own box (not one box per block of tiles), each cube collides as its
-    two halves (2 g each, the box's contact parameters), and MuJoCo finds constraint islands. Bodies, joints, masses and names are those of :func:`build_spec`."""
+    two halves (2 g each, the box's contact parameters), and MuJoCo finds constraint islands. Bodies, joints,
+    masses and names are those of :func:`build_spec`."""
     spec = build_spec(config)
     spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
     for geom in spec.geoms:
@@ -297,8 +298,10 @@ def main() -> None:
                 f"  same controls, {name} vs old: gripper point within {gripper * 1e3:.4f} mm, cube {cube * 1e3:.4f} mm"
             )
     if not args.replay_only:
-        print("\nold: MagBot legs collide with the tiles, one collision box per tile, the cube collides as two halves, "
-              "constraint islands on")
+        print(
+            "\nold: MagBot legs collide with the tiles, one collision box per tile, the cube collides as two halves, "
+            "constraint islands on"
+        )
         for name in args.try_ or ():
             print(f"{name}: {TRIALS[name][0]}")
 

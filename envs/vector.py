@@ -63,7 +63,8 @@ def batched_infos(infos: Sequence[dict | None], num_envs: int) -> dict:
                 nested[i] = value
             array = batched_infos(nested, num_envs)
         else:
-            if key == "final_obs" or not (type(first) in (int, float, bool) or isinstance(first, np.number | np.ndarray)):
+            simple = type(first) in (int, float, bool) or isinstance(first, np.number | np.ndarray)
+            if key == "final_obs" or not simple:
                 array = np.full(num_envs, None, dtype=object)
             elif isinstance(first, np.ndarray):
                 array = np.zeros((num_envs, *first.shape), dtype=first.dtype)
@@ -200,7 +201,9 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 running[i] = self._run(env.sim, inline=False)
             queued = list(running)  # periods a worker may not have started yet
             while len(results) < self.num_envs:
-                ready = [i for i in range(self.num_envs) if i not in results and (i not in running or running[i].done())]
+                ready = [
+                    i for i in range(self.num_envs) if i not in results and (i not in running or running[i].done())
+                ]
                 for i in ready:
                     results[i] = self._finish(i, reports.get(i), running.get(i))
                 if ready:

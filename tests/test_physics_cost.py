@@ -142,7 +142,11 @@ def test_islands_are_skipped_only_with_a_single_agent():
 
 @pytest.mark.parametrize(
     "layout",
-    [TileLayout.grid(), TileLayout.grid(5, 4, holes=((1, 1), (3, 0), (3, 3))), TileLayout(((True, False), (True, True)))],
+    [
+        TileLayout.grid(),
+        TileLayout.grid(5, 4, holes=((1, 1), (3, 0), (3, 3))),
+        TileLayout(((True, False), (True, True))),
+    ],
     ids=["4x3", "5x4_with_holes", "L"],
 )
 def test_the_tiles_collide_as_blocks_that_cover_exactly_the_tiles(layout):
@@ -164,10 +168,8 @@ def test_the_tiles_collide_as_blocks_that_cover_exactly_the_tiles(layout):
     offset = np.abs((points / pitch + 0.5) % 1.0 - 0.5) * pitch  # distance to the nearest grid line
     points = points[(offset > 0.001).all(axis=1)]
     for x, y in points:
-        inside = [
-            abs(x - model.geom_pos[g][0]) <= model.geom_size[g][0] and abs(y - model.geom_pos[g][1]) <= model.geom_size[g][1]
-            for g in blocks
-        ]
+        centre, size = model.geom_pos[blocks, :2], model.geom_size[blocks, :2]
+        inside = (np.abs(np.array([x, y]) - centre) <= size).all(axis=1)
         i, j = int(np.floor(x / pitch)), int(np.floor(y / pitch))
         on_tile = 0 <= i < layout.mask.shape[0] and 0 <= j < layout.mask.shape[1] and bool(layout.mask[i, j])
         assert sum(inside) == int(on_tile), (x, y)
