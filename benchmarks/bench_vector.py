@@ -7,7 +7,8 @@ machine's load of the moment; the table gives the medians over the repeats and t
 gives the native env's scaling with its physics threads at one N; a last line the parts of one env's step (what
 runs in Python, one env after the other, and the physics, which runs in the pool), which bound the native env's
 speed-up on C cores to (python + physics) / max(python, (python + physics) / C); and the physics alone of N envs
-run side by side in C threads against one after the other, the machine's own ceiling for any threaded vector env.
+run side by side in C threads against one after the other, the machine's own ceiling for any threaded vector env;
+and the same for MuJoCo's own threaded rollout, with no Python at all.
 Run: ``python benchmarks/bench_vector.py [--task MagBot/Reach-v0] [--sizes 1 2 4 8 16] [--steps 50] [--repeats 3]``.
 """
 
@@ -106,6 +107,35 @@ def physics_ceiling(task: str, n: int, threads: int, repeats: int) -> float:
     return statistics.median(ratios)
 
 
+def rollout_ceiling(task: str, n: int, threads: int, repeats: int) -> list[float]:
+    """Speed-ups of MuJoCo's own threaded rollout (``mujoco.rollout`` with ``threads`` C++ threads, no Python
+    at all between steps) over the same rollout in one thread: ``n`` copies of the task's start state, 400 steps of
+    held controls each; one ratio per repeat, each pair timed back to back. What this machine gives any threaded
+    physics: a vector env over the same physics cannot beat SyncVectorEnv by more than this unless it does less work
+    per env step."""
+    import mujoco
+    from mujoco import rollout
+
+    env = gym.make(task).unwrapped
+    env.reset(seed=0)
+    model, spec = env.sim.model, mujoco.mjtState.mjSTATE_FULLPHYSICS
+    start = np.zeros(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, env.sim.data, start, spec)
+    starts, controls = np.tile(start, (n, 1)), np.tile(env.sim.data.ctrl, (n, 400, 1))
+    ratios = []
+    with rollout.Rollout(nthread=0) as serial, rollout.Rollout(nthread=threads) as pooled:
+        datas = [mujoco.MjData(model) for _ in range(threads)]
+        for _ in range(repeats):
+            begin = time.perf_counter()
+            serial.rollout([model] * n, datas[:1], starts, controls)
+            one = time.perf_counter() - begin
+            begin = time.perf_counter()
+            pooled.rollout([model] * n, datas, starts, controls, chunk_size=1)
+            ratios.append(one / (time.perf_counter() - begin))
+    env.close()
+    return ratios
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="MagBot/Reach-v0")
@@ -136,6 +166,11 @@ def main() -> None:
     bound = (python_ms + parts["physics"]) / max(python_ms, (python_ms + parts["physics"]) / cores)
     ceiling = physics_ceiling(args.task, n, cores, args.repeats)
     print(f"\nthe physics alone of {n} envs in {cores} threads: {ceiling:.2f}x one after the other")
+    pure = rollout_ceiling(args.task, n, cores, max(args.repeats, 5))
+    print(
+        f"MuJoCo's own threaded rollout, {n} rollouts in {cores} C++ threads, no Python: "
+        f"{statistics.median(pure):.2f}x one thread (median of {len(pure)}; {min(pure):.2f} to {max(pure):.2f})"
+    )
     print(
         f"one env's step, ms: action and command {parts['command']:.3f}, plan {parts['plan']:.3f}, physics "
         f"{parts['physics']:.3f}, outcome {parts['outcome']:.3f}; Python {python_ms:.3f} "

@@ -11,7 +11,7 @@ import pytest
 from stable_baselines3.common.env_util import make_vec_env
 
 import envs
-from envs.vector import MagBotVectorEnv
+from envs.vector import MagBotVectorEnv, batched_infos
 from magbot_rl.multiagent import make_parallel_env
 from magbot_rl.native_vec import NativeVecEnv
 from magbot_rl.training import make_env
@@ -229,3 +229,26 @@ def test_a_vector_env_deep_copies_with_its_own_pool():
     assert twin._pool is not native._pool
     for action in actions(native.action_space, 5):
         assert_same(native.step(action), twin.step(action))
+
+
+def test_infos_are_batched_as_gymnasiums_add_info_batches_them():
+    """Against Gymnasium's own ``VectorEnv._add_info`` called env after env: scalars of every kind (the first
+    holder's type decides the array's), arrays, None and strings, nested and empty dicts, a final_obs, keys only
+    some envs hold and envs with no info."""
+    infos = [
+        {"r": 1.5, "n": 2, "ok": True, "f32": np.float32(0.25), "b": np.bool_(True), "why": None, "v": np.arange(3.0),
+         "nested": {"k": 1, "deep": {"x": 0.5}}, "empty": {}, "final_obs": np.ones(2)},
+        None,
+        {"r": 2, "n": 3.7, "why": "success", "nested": {"k": 2, "only_here": "x"}, "late": (1, 2), "empty": {}},
+        {},
+        {"ok": False, "v": np.arange(3.0) + 1, "final_obs": {"observation": np.zeros(2)}, "nested": {"deep": {}}},
+    ]  # fmt: skip
+    vector = gym.vector.SyncVectorEnv([lambda: gym.make("MagBot/Reach-v0")])
+    vector.num_envs = len(infos)  # _add_info reads only num_envs
+    expected: dict = {}
+    for i, info in enumerate(infos):
+        if info is not None:
+            expected = vector._add_info(expected, info, i)
+    assert_same(expected, batched_infos(infos, len(infos)))
+    assert list(expected) == list(batched_infos(infos, len(infos)))  # the keys in the same order
+    vector.close()
