@@ -8,7 +8,7 @@ gives the native env's scaling with its physics threads at one N; a last line th
 runs in Python, one env after the other, and the physics, which runs in the pool), which bound the native env's
 speed-up on C cores to (python + physics) / max(python, (python + physics) / C); and the physics alone of N envs
 run side by side in C threads against one after the other, the machine's own ceiling for any threaded vector env;
-and the same for MuJoCo's own threaded rollout, with no Python at all.
+the same for MuJoCo's own threaded rollout, with no Python at all; and the cost of batching one step's infos.
 Run: ``python benchmarks/bench_vector.py [--task MagBot/Reach-v0] [--sizes 1 2 4 8 16] [--steps 50] [--repeats 3]``.
 """
 
@@ -136,6 +136,34 @@ def rollout_ceiling(task: str, n: int, threads: int, repeats: int) -> list[float
     return ratios
 
 
+def info_batching(task: str, n: int, repeats: int) -> tuple[float, float]:
+    """Microseconds to batch ``n`` step infos of ``task`` (seeded random steps) with Gymnasium's
+    ``VectorEnv._add_info``, env after env as SyncVectorEnv does, and with :func:`envs.vector.batched_infos`, as the
+    native env does: the medians of ``repeats`` rounds of 200, timed in turn."""
+    from envs.vector import batched_infos
+
+    env = gym.make(task)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    infos = [env.step(env.action_space.sample())[-1] for _ in range(n)]
+    sync = gym.vector.SyncVectorEnv([lambda: env])
+    sync.num_envs = n  # _add_info reads only num_envs
+    gymnasium_s, native_s = [], []
+    for _ in range(repeats):
+        begin = time.perf_counter()
+        for _ in range(200):
+            batched: dict = {}
+            for i, info in enumerate(infos):
+                batched = sync._add_info(batched, info, i)
+        gymnasium_s.append(time.perf_counter() - begin)
+        begin = time.perf_counter()
+        for _ in range(200):
+            batched_infos(infos, n)
+        native_s.append(time.perf_counter() - begin)
+    env.close()
+    return statistics.median(gymnasium_s) / 200 * 1e6, statistics.median(native_s) / 200 * 1e6
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="MagBot/Reach-v0")
@@ -171,6 +199,8 @@ def main() -> None:
         f"MuJoCo's own threaded rollout, {n} rollouts in {cores} C++ threads, no Python: "
         f"{statistics.median(pure):.2f}x one thread (median of {len(pure)}; {min(pure):.2f} to {max(pure):.2f})"
     )
+    gymnasium_us, native_us = info_batching(args.task, n, max(args.repeats, 5))
+    print(f"one step's infos of {n} envs batched: _add_info {gymnasium_us:.0f} us, batched_infos {native_us:.0f} us")
     print(
         f"one env's step, ms: action and command {parts['command']:.3f}, plan {parts['plan']:.3f}, physics "
         f"{parts['physics']:.3f}, outcome {parts['outcome']:.3f}; Python {python_ms:.3f} "
