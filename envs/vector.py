@@ -51,12 +51,16 @@ def _count(name: str, value, low: int, none_allowed: bool = False) -> int | None
 def batched_infos(infos: Sequence[dict | None], num_envs: int) -> dict:
     """The envs' infos (None: an env with none) batched as Gymnasium's ``VectorEnv._add_info`` batches them one
     env after another: per key (nested dicts recursively) an array of ``num_envs`` whose type the first env holding
-    the key decides (``final_obs`` always an object array), and a bool mask ``_<key>`` of the envs holding it."""
+    the key decides (``final_obs`` always an object array), and a bool mask ``_<key>`` of the envs holding it.
+    ``ValueError`` where a key holds a dict in some envs and not in others (which Gymnasium batches inconsistently)."""
     present = [(i, info) for i, info in enumerate(infos) if info]
     batched: dict = {}
     for key in dict.fromkeys(k for _, info in present for k in info):
         holders = [(i, info[key]) for i, info in present if key in info]
         first = holders[0][1]
+        kinds = {isinstance(value, dict) for _, value in holders}
+        if len(kinds) > 1 and key != "final_obs":
+            raise ValueError(f"info key {key!r} holds a dict in some envs and not in others: one kind per key")
         if isinstance(first, dict) and key != "final_obs":
             nested = [None] * num_envs
             for i, value in holders:

@@ -159,16 +159,26 @@ def test_the_tiles_collide_as_blocks_that_cover_exactly_the_tiles(layout):
     for g in range(model.ngeom):
         if model.geom(g).name.endswith("/surface"):
             assert model.geom_contype[g] == model.geom_conaffinity[g] == 0
-    for g in blocks:
+    surfaces = {
+        (i, j): model.geom(f"tile{i}_{j}/surface").id for i, j in zip(*np.nonzero(layout.mask))
+    }  # their outer faces: each block's must be those of the tiles it covers
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)  # where every geom is in the world (a tile's box is placed by its body)
+    for g, (i0, j0, i1, j1) in zip(blocks, layout.rectangles):
         assert (model.geom_contype[g], model.geom_conaffinity[g]) == (1, 30)  # tiles: 1; movers, MagBot, pads, objects
-        np.testing.assert_allclose(model.geom_pos[g][2] + model.geom_size[g][2], 0.0, atol=1e-12)
+        np.testing.assert_allclose(data.geom_xpos[g][2] + model.geom_size[g][2], 0.0, atol=1e-12)
         np.testing.assert_allclose(model.geom_size[g][2], 0.025)
+        covered = [surfaces[i, j] for i in range(i0, i1) for j in range(j0, j1)]
+        low = np.min([data.geom_xpos[t][:2] - model.geom_size[t][:2] for t in covered], axis=0)
+        high = np.max([data.geom_xpos[t][:2] + model.geom_size[t][:2] for t in covered], axis=0)
+        np.testing.assert_allclose(data.geom_xpos[g][:2] - model.geom_size[g][:2], low, atol=1e-12)
+        np.testing.assert_allclose(data.geom_xpos[g][:2] + model.geom_size[g][:2], high, atol=1e-12)
     pitch = layout.tile_size_m
     points = np.random.default_rng(0).uniform(-0.05, 1.0, (4000, 2)) * np.array(layout.size_m) * 1.1
     offset = np.abs((points / pitch + 0.5) % 1.0 - 0.5) * pitch  # distance to the nearest grid line
     points = points[(offset > 0.001).all(axis=1)]
     for x, y in points:
-        centre, size = model.geom_pos[blocks, :2], model.geom_size[blocks, :2]
+        centre, size = data.geom_xpos[blocks, :2], model.geom_size[blocks, :2]
         inside = (np.abs(np.array([x, y]) - centre) <= size).all(axis=1)
         i, j = int(np.floor(x / pitch)), int(np.floor(y / pitch))
         on_tile = 0 <= i < layout.mask.shape[0] and 0 <= j < layout.mask.shape[1] and bool(layout.mask[i, j])

@@ -119,8 +119,8 @@ def test_a_step_that_raises_leaves_no_half_stepped_env(monkeypatch):
     with pytest.raises(KeyError, match="a bug in a task"):
         native.step(np.zeros(native.action_space.shape, np.float32))
     monkeypatch.setattr(native.envs[1], "_outcome", outcome)
-    # env 1's period ran but was never read; env 2 is read before or after env 1, as its period ends
-    with pytest.raises(RuntimeError, match=r"envs \[1(, 2)?\] have not been reset since .* a step raised"):
+    # env 1's period ran but was never read; envs 0 and 2 are read before or after env 1, as their periods end
+    with pytest.raises(RuntimeError, match=r"envs \[(0, )?1(, 2)?\] have not been reset since .* a step raised"):
         native.step(np.zeros(native.action_space.shape, np.float32))
     native.reset(seed=0)
     native.step(np.zeros(native.action_space.shape, np.float32))
@@ -252,3 +252,5 @@ def test_infos_are_batched_as_gymnasiums_add_info_batches_them():
     assert_same(expected, batched_infos(infos, len(infos)))
     assert list(expected) == list(batched_infos(infos, len(infos)))  # the keys in the same order
     vector.close()
+    with pytest.raises(ValueError, match="'a' holds a dict in some envs and not in others"):
+        batched_infos([{"a": {"b": 1}}, {"a": 3}], 2)  # Gymnasium would store the 3 inside the nested dict

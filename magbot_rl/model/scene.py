@@ -1,8 +1,8 @@
 """Scene builder: tile layout, movers, Gripper MagBots, cubes and pedestals composed with ``mujoco.MjSpec``.
 
 The parts come from the MJCF files in ``magbot_rl/assets``; this module only places and connects them. Names in
-the compiled model: ``tile{i}_{j}/``, ``mover{k}/`` (MagBot b owns movers 3b..3b+2, free movers follow),
-``magbot{b}/``, ``cube{c}/``, ``pedestal{p}/``.
+the compiled model: ``tile{i}_{j}/`` (drawn; the tiles collide as ``tiles/block{n}``, one box per block of tiles),
+``mover{k}/`` (MagBot b owns movers 3b..3b+2, free movers follow), ``magbot{b}/``, ``cube{c}/``, ``pedestal{p}/``.
 """
 
 from __future__ import annotations
@@ -354,6 +354,7 @@ def _add_tile_blocks(tiles: mujoco.MjsBody, layout: TileLayout, surface: mujoco.
             pos=[(i0 + i1) * pitch / 2, (j0 + j1) * pitch / 2, surface.pos[2]],
             contype=bits[0], conaffinity=bits[1], group=3, rgba=[0, 0, 0, 0],
             friction=surface.friction, solref=surface.solref, solimp=surface.solimp, condim=surface.condim,
+            margin=surface.margin, gap=surface.gap, priority=surface.priority, solmix=surface.solmix,
         )  # fmt: skip
 
 
