@@ -92,6 +92,20 @@ def _movers_off_tiles(model: mujoco.MjModel) -> None:
             model.geom_conaffinity[g] &= ~2
         elif name.endswith("/shell"):
             model.geom_conaffinity[g] &= ~1
+    _update_body_bits(model)
+
+
+def _per_tile(model: mujoco.MjModel) -> None:
+    for g in range(model.ngeom):
+        name = model.geom(g).name
+        if name.startswith("tiles/block"):
+            model.geom_contype[g] = model.geom_conaffinity[g] = 0
+        elif name.startswith("tile") and name.endswith("/surface"):
+            model.geom_contype[g], model.geom_conaffinity[g] = _PREVIOUS_BITS["tile"]
+    _update_body_bits(model)
+
+
+def _update_body_bits(model: mujoco.MjModel) -> None:
     for b in range(model.nbody):  # the broadphase filters by the bodies' bits: the OR of their geoms'
         geoms = slice(model.body_geomadr[b], model.body_geomadr[b] + model.body_geomnum[b])
         if model.body_geomnum[b]:
@@ -109,6 +123,7 @@ def _disable(flag: mujoco.mjtDisableBit) -> callable:
 
 # Edits of the new model tried and not kept: description, edit of a compiled model.
 TRIALS = {
+    "per_tile": ("one collision box per tile instead of per block of tiles (the scene before the blocks)", _per_tile),
     "movers_off_tiles": ("movers never tested against the tiles (they can touch them when tilted)", _movers_off_tiles),
     "cg": ("conjugate-gradient solver instead of Newton", _set_option("solver", mujoco.mjtSolver.mjSOL_CG)),
     "pgs": ("projected Gauss-Seidel solver instead of Newton", _set_option("solver", mujoco.mjtSolver.mjSOL_PGS)),
