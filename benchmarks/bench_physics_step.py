@@ -277,7 +277,8 @@ def main() -> None:
                 saved[f"{env_id}/{key}"] = np.array([recording[index] for recording in recordings], dtype=object)
             np.savez(args.save, **saved)
         models = {"old": previous_spec(scene).compile(), "new": build_spec(scene).compile()}
-        for name in args.try_ or ():
+        replayed = [args.replay_only] if args.replay_only in TRIALS else []
+        for name in dict.fromkeys([*(args.try_ or ()), *replayed]):  # a replayed trial needs no --try
             models[name] = copy.deepcopy(models["new"])
             TRIALS[name][1](models[name])
         if args.replay_only:
