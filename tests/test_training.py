@@ -100,7 +100,8 @@ def test_train_checkpoint_resume_eval(tmp_path, config, extra):
         assert not (run_dir / "checkpoints/128_steps/replay_buffer.pkl").exists()
 
     episodes = {name: (run_dir / "monitor" / name).read_text().splitlines()[2:] for name in monitors}
-    resumed = run("train.py", "--resume", str(run_dir), "--set", "total_timesteps=512", "--no-progress")
+    # --no-eval: the finished run's evaluation (and video) was checked above; the periodic evaluations still run
+    resumed = run("train.py", "--resume", str(run_dir), "--set", "total_timesteps=512", "--no-progress", "--no-eval")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     for name, before in episodes.items():  # the monitor files were continued, not emptied
         after = (run_dir / "monitor" / name).read_text().splitlines()[2:]
