@@ -342,17 +342,18 @@ def tile_block_name(block: int) -> str:
     return f"tiles/block{block}"
 
 
-def _add_tile_blocks(tiles: mujoco.MjsBody, layout: TileLayout, surface: mujoco.MjsGeom, bits: tuple[int, int]) -> None:
-    """One collision box per block of tiles (``layout.rectangles``), the tiles' own surface geoms drawn only: what
-    touches the tiles meets the same top face, z = 0, and edges, and the broad phase tests a few boxes instead of
-    one per tile (issue 13). Inside a block the 1 mm seams between tiles are closed."""
+def _add_tile_blocks(tiles: mujoco.MjsBody, layout: TileLayout, surface: mujoco.MjsGeom) -> None:
+    """One collision box per block of tiles (``layout.rectangles``) with the contact properties of one tile's
+    ``surface``, which then stays drawn only: what touches the tiles meets the same top face, z = 0, and edges, and
+    the broad phase tests a few boxes instead of one per tile (issue 13). Inside a block the 1 mm seams between
+    tiles are closed."""
     pitch, gap = layout.tile_size_m, layout.tile_size_m / 2 - surface.size[0]
     for block, (i0, j0, i1, j1) in enumerate(layout.rectangles):
         tiles.add_geom(
             name=tile_block_name(block), type=mujoco.mjtGeom.mjGEOM_BOX,
             size=[(i1 - i0) * pitch / 2 - gap, (j1 - j0) * pitch / 2 - gap, surface.size[2]],
             pos=[(i0 + i1) * pitch / 2, (j0 + j1) * pitch / 2, surface.pos[2]],
-            contype=bits[0], conaffinity=bits[1], group=3, rgba=[0, 0, 0, 0],
+            contype=surface.contype, conaffinity=surface.conaffinity, group=3, rgba=[0, 0, 0, 0],
             friction=surface.friction, solref=surface.solref, solimp=surface.solimp, condim=surface.condim,
             margin=surface.margin, gap=surface.gap, priority=surface.priority, solmix=surface.solmix,
         )  # fmt: skip
@@ -392,14 +393,13 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
 
     tiles = spec.worldbody.add_body(name="tiles")
     tile_spec = mujoco.MjSpec.from_file(str(ASSETS / "tile.xml"))
+    surface = tile_spec.geom("surface")
+    _add_tile_blocks(tiles, config.layout, surface)
+    surface.contype = surface.conaffinity = 0  # every tile drawn only: the blocks collide
     half = config.layout.tile_size_m / 2
     for i, j in zip(*np.nonzero(config.layout.mask)):
         frame = tiles.add_frame(pos=[i * 2 * half + half, j * 2 * half + half, 0.0])
         spec.attach(tile_spec.copy(), prefix=f"tile{i}_{j}/", frame=frame)
-        surface = spec.geom(f"tile{i}_{j}/surface")
-        bits = surface.contype, surface.conaffinity
-        surface.contype = surface.conaffinity = 0  # drawn; the blocks below collide
-    _add_tile_blocks(tiles, config.layout, spec.geom(f"tile{i}_{j}/surface"), bits)
 
     mover_spec = mujoco.MjSpec.from_file(str(ASSETS / "mover.xml"))
     for k in range(config.n_movers):
