@@ -81,6 +81,14 @@ def step_parts(task: str, steps: int) -> dict[str, float]:
     return dict(zip(("command", "plan", "physics", "outcome"), parts / steps * 1e3))
 
 
+def speed_up_bound(python_ms: float, physics_ms: float, cores: int, physics_speed_up: float) -> float:
+    """The most a threaded vector env can beat SyncVectorEnv by, whose env step is ``python_ms + physics_ms``: its
+    Python runs in one thread at a time, its physics on ``cores`` threads at ``physics_speed_up`` times the speed
+    of one (``cores`` where the threads do not slow each other)."""
+    threaded_physics_ms = physics_ms * cores / physics_speed_up  # core-milliseconds of physics per env step
+    return (python_ms + physics_ms) / max(python_ms, (python_ms + threaded_physics_ms) / cores)
+
+
 def physics_ceiling(task: str, n: int, threads: int, repeats: int) -> float:
     """Speed-up of running ``n`` envs' periods (the C physics alone, nothing in Python between them) in ``threads``
     threads over running them one after the other; median over ``repeats`` rounds of 10 periods each."""
@@ -191,8 +199,9 @@ def main() -> None:
         print(f"  {label:>5} {rate[label]:>8.0f} {rate[label] / rate['sync']:>6.2f}")
     parts = step_parts(args.task, 20 * args.steps)
     python_ms = parts["command"] + parts["plan"] + parts["outcome"]
-    bound = (python_ms + parts["physics"]) / max(python_ms, (python_ms + parts["physics"]) / cores)
     ceiling = physics_ceiling(args.task, n, cores, args.repeats)
+    # The bound with the physics as fast as one core and with it as fast as it runs in threads (the line above).
+    bounds = [speed_up_bound(python_ms, parts["physics"], cores, speed_up) for speed_up in (cores, ceiling)]
     print(f"\nthe physics alone of {n} envs in {cores} threads: {ceiling:.2f}x one after the other")
     pure = rollout_ceiling(args.task, n, cores, max(args.repeats, 5))
     print(
@@ -204,7 +213,8 @@ def main() -> None:
     print(
         f"one env's step, ms: action and command {parts['command']:.3f}, plan {parts['plan']:.3f}, physics "
         f"{parts['physics']:.3f}, outcome {parts['outcome']:.3f}; Python {python_ms:.3f} "
-        f"({python_ms / (python_ms + parts['physics']):.0%}): the native env's bound on {cores} cores {bound:.2f}x"
+        f"({python_ms / (python_ms + parts['physics']):.0%}): the native env's bound on {cores} cores "
+        f"{bounds[0]:.2f}x, {bounds[1]:.2f}x with the physics at its threaded speed ({ceiling:.2f}x on {cores} threads)"
     )
 
 

@@ -5,8 +5,9 @@ Python of the others.
 default for these ids). One step: every env's action is checked first (one ``ValueError`` names the env and
 changes nothing), then each env in turn plans its period in Python and hands its physics (``mujoco.rollout``, which
 releases the GIL) to a thread pool, so that the 40 physics steps of the first envs run while the later ones plan;
-the calling thread runs the last env's period itself and, while it waits, those no worker has started; then each
-env's outcome is read in order. Each env keeps its own ``MjData``, so the results are bit-identical to
+the calling thread hands the first period to an idle worker (it waits until the worker has it: otherwise the worker
+waits for the GIL), reads each env's outcome as soon as its period has run and, where none is ready, runs a
+period no worker has started. Each env keeps its own ``MjData``, so the results are bit-identical to
 :class:`gymnasium.vector.SyncVectorEnv` over ``gymnasium.make`` of the same id on the same seeds: autoreset
 (all three :class:`~gymnasium.vector.AutoresetMode`), the time limit, ``final_obs`` / ``final_info`` and the
 batched infos included (tests/test_vector.py checks this step by step).
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import copy
 import os
+import threading
 from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 
@@ -80,6 +82,12 @@ def batched_infos(infos: Sequence[dict | None], num_envs: int) -> dict:
         mask[[i for i, _ in holders]] = True
         batched[key], batched[f"_{key}"] = array, mask
     return batched
+
+
+def _run_taken(sim, taken: threading.Event) -> None:
+    """``sim``'s period in a worker, which first sets ``taken``."""
+    taken.set()
+    sim.run_period()
 
 
 class MagBotVectorEnv(gym.vector.VectorEnv):
@@ -198,11 +206,14 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
             )
         reports, running, results = {}, {}, {}
         try:
-            for i in np.flatnonzero(~resetting):  # each env's commands, then its physics in the pool
+            for k, i in enumerate(np.flatnonzero(~resetting)):  # each env's commands, then its physics in the pool
                 env = self.envs[i]
                 reports[i] = env._command(actions[i])
                 env.sim.begin_period()
-                running[i] = self._run(env.sim, inline=False)
+                taken = threading.Event() if k < self.num_threads else None  # a worker idle since the last step
+                running[i] = self._run(env.sim, inline=False, taken=taken)
+                if taken is not None:
+                    taken.wait()  # until it has the period: otherwise it waits for the GIL until this thread blocks
             queued = list(running)  # periods a worker may not have started yet
             while len(results) < self.num_envs:
                 ready = [
@@ -245,10 +256,15 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
             self._ended[i] = terminated or truncated
         return observation, reward, terminated, truncated, info
 
-    def _run(self, sim, inline: bool) -> Future:
-        """``sim``'s period, in the pool or (``inline``, or without a pool) here and now."""
+    def _run(self, sim, inline: bool, taken: threading.Event | None = None) -> Future:
+        """``sim``'s period, in the pool or (``inline``, or without a pool) here and now; the worker that takes
+        it sets ``taken`` first.
+
+        Why the calling thread waits on ``taken`` for a worker idle at the step's start: in Python it releases the
+        GIL only for moments (in MuJoCo's calls) and takes it straight back, so the worker would get the GIL only
+        when the calling thread blocks, after planning every env (about a millisecond at N = 8)."""
         if self._pool is not None and not inline:
-            return self._pool.submit(sim.run_period)
+            return self._pool.submit(sim.run_period) if taken is None else self._pool.submit(_run_taken, sim, taken)
         done: Future = Future()
         sim.run_period()
         done.set_result(None)
