@@ -35,10 +35,12 @@ import envs  # noqa: F401  (registers the environments)
 from magbot_rl.experts import expert_for
 from magbot_rl.model.scene import SceneConfig, build_spec
 
-SPEC = mujoco.mjtState.mjSTATE_INTEGRATION  # full physics state plus the solver's warm start
+# The full physics state plus the solver's warm start; not the applied body forces (always zero here), whose size
+# is the number of bodies, which the old and the new model do not share.
+SPEC = int(mujoco.mjtState.mjSTATE_INTEGRATION) & ~int(mujoco.mjtState.mjSTATE_XFRC_APPLIED)
 SCENES = ("MagBot/Reach-v0", "MagBot/PickPlace-v0")
 CHUNK_STEPS = 500
-Recording = tuple[np.ndarray, np.ndarray, np.ndarray]  # start state, controls (steps, nu), body positions (nbody, 3)
+Recording = tuple[np.ndarray, np.ndarray, dict]  # start state, controls (steps, nu), body positions by name
 TIMERS = ("STEP", "POS_KINEMATICS", "POS_INERTIA", "POS_COLLISION", "COL_BROAD", "COL_NARROW", "POS_MAKE",
           "VELOCITY", "ACTUATION", "CONSTRAINT", "ADVANCE")  # fmt: skip
 
@@ -62,9 +64,10 @@ def _role(name: str) -> str | None:
 def previous_spec(config: SceneConfig) -> mujoco.MjSpec:
     """The scene of ``config`` with the physics settings it had before issue 13 part 5: every MagBot part collides
     with the tiles, each tile collides as its own box (not one box per block of tiles), each cube collides as its
-    two halves (2 g each, the box's contact parameters), and MuJoCo finds constraint islands. Bodies, joints,
-    masses and names are those of :func:`build_spec`."""
+    two halves (2 g each, the box's contact parameters), MuJoCo finds constraint islands, and each tile is a body
+    of its own. Joints, masses and names are those of :func:`build_spec`."""
     spec = build_spec(config)
+    _tile_bodies(spec, config)
     spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
     for geom in spec.geoms:
         role = _role(geom.name)
@@ -83,6 +86,19 @@ def previous_spec(config: SceneConfig) -> mujoco.MjSpec:
         box.contype = box.conaffinity = 0
         box.mass = 0.0
     return spec
+
+
+def _tile_bodies(spec: mujoco.MjSpec, config: SceneConfig) -> None:
+    """Each tile's geom back in a body of its own, ``tile<i>_<j>/tile`` (the scene before the tiles shared one)."""
+    half = config.layout.tile_size_m / 2
+    for i, j in zip(*np.nonzero(config.layout.mask)):
+        geom = spec.geom(f"tile{i}_{j}/surface")
+        fields = ("type", "size", "pos", "rgba", "contype", "conaffinity", "friction", "solref", "solimp", "condim",
+                  "priority", "margin", "gap")  # fmt: skip
+        attributes = {field: getattr(geom, field) for field in fields}
+        spec.delete(geom)
+        body = spec.body("tiles").add_body(name=f"tile{i}_{j}/tile", pos=[i * 2 * half + half, j * 2 * half + half, 0])
+        body.add_geom(name=f"tile{i}_{j}/surface", **attributes)
 
 
 def _movers_off_tiles(model: mujoco.MjModel) -> None:
@@ -138,7 +154,7 @@ TRIALS = {
 
 def record(env_id: str, episodes: int, seed: int) -> tuple[SceneConfig, list[Recording]]:
     """The scene of ``env_id`` and, per expert episode, its start state, controls ``(steps, nu)`` and body positions
-    ``(nbody, 3)`` (a task's reset moves the pedestals in the model)."""
+    by name (a task's reset moves the pedestals in the model)."""
     env = gym.make(env_id)
     act, sim = expert_for(env), env.unwrapped.sim
     recordings = []
@@ -153,7 +169,8 @@ def record(env_id: str, episodes: int, seed: int) -> tuple[SceneConfig, list[Rec
             observation, _, terminated, truncated, _ = env.step(act(observation))
             done = terminated or truncated
             controls.append(sim.last_controls())
-        recordings.append((start, np.concatenate(controls), sim.model.body_pos.copy()))
+        positions = {sim.model.body(b).name: sim.model.body_pos[b].copy() for b in range(sim.model.nbody)}
+        recordings.append((start, np.concatenate(controls), positions))
     scene = sim.scene
     env.close()
     return scene, recordings
@@ -172,8 +189,9 @@ def chunks(recordings: list[Recording], model: mujoco.MjModel) -> list[Recording
     return pieces
 
 
-def begin_episode(model: mujoco.MjModel, data: mujoco.MjData, state: np.ndarray, body_pos: np.ndarray) -> None:
-    model.body_pos[:] = body_pos
+def begin_episode(model: mujoco.MjModel, data: mujoco.MjData, state: np.ndarray, body_pos: dict) -> None:
+    for b in range(model.nbody):
+        model.body_pos[b] = body_pos.get(model.body(b).name, model.body_pos[b])
     mujoco.mj_setState(model, data, state, SPEC)
 
 

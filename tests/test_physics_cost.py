@@ -163,7 +163,7 @@ def test_the_tiles_collide_as_blocks_that_cover_exactly_the_tiles(layout):
         (i, j): model.geom(f"tile{i}_{j}/surface").id for i, j in zip(*np.nonzero(layout.mask))
     }  # their outer faces: each block's must be those of the tiles it covers
     data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)  # where every geom is in the world (a tile's box is placed by its body)
+    mujoco.mj_kinematics(model, data)  # where every geom is in the world (a tile's box is placed by its frame)
     for g, (i0, j0, i1, j1) in zip(blocks, layout.rectangles):
         assert (model.geom_contype[g], model.geom_conaffinity[g]) == (1, 30)  # tiles: 1; movers, MagBot, pads, objects
         np.testing.assert_allclose(data.geom_xpos[g][2] + model.geom_size[g][2], 0.0, atol=1e-12)
@@ -183,3 +183,14 @@ def test_the_tiles_collide_as_blocks_that_cover_exactly_the_tiles(layout):
         i, j = int(np.floor(x / pitch)), int(np.floor(y / pitch))
         on_tile = 0 <= i < layout.mask.shape[0] and 0 <= j < layout.mask.shape[1] and bool(layout.mask[i, j])
         assert sum(inside) == int(on_tile), (x, y)
+
+
+def test_the_tiles_are_geoms_of_one_body():
+    """MuJoCo computes every body's pose, inertia and velocity in every step: the tiles, which never move, are
+    geoms of one body without joints, not a body each."""
+    model = build_model(SceneConfig())
+    tile_bodies = {int(model.geom_bodyid[g]) for g in range(model.ngeom) if model.geom(g).name.startswith("tile")}
+    assert len(tile_bodies) == 1 and model.body_jntnum[tile_bodies.pop()] == 0
+    # Counted by hand for the default scene: the world, the tiles, 3 movers and the MagBot's 16 parts (platform,
+    # 3 links, 3 bases, 3 gears, the gripper's two axes, 2 fingers, 2 pads).
+    assert model.nbody == 1 + 1 + 3 + 16

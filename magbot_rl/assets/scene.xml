@@ -103,64 +103,40 @@
     <body name="tiles">
       <geom name="tiles/block0" size="0.4795 0.3595 0.025" pos="0.48 0.36 -0.025" type="box" conaffinity="30" group="3" rgba="0 0 0 0"/>
       <frame pos="0.12 0.12 0">
-        <body name="tile0_0/tile">
-          <geom name="tile0_0/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
-        </body>
+        <geom name="tile0_0/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
       </frame>
       <frame pos="0.12 0.36 0">
-        <body name="tile0_1/tile">
-          <geom name="tile0_1/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
-        </body>
+        <geom name="tile0_1/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
       </frame>
       <frame pos="0.12 0.6 0">
-        <body name="tile0_2/tile">
-          <geom name="tile0_2/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
-        </body>
+        <geom name="tile0_2/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
       </frame>
       <frame pos="0.36 0.12 0">
-        <body name="tile1_0/tile">
-          <geom name="tile1_0/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
-        </body>
+        <geom name="tile1_0/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
       </frame>
       <frame pos="0.36 0.36 0">
-        <body name="tile1_1/tile">
-          <geom name="tile1_1/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
-        </body>
+        <geom name="tile1_1/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
       </frame>
       <frame pos="0.36 0.6 0">
-        <body name="tile1_2/tile">
-          <geom name="tile1_2/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
-        </body>
+        <geom name="tile1_2/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
       </frame>
       <frame pos="0.6 0.12 0">
-        <body name="tile2_0/tile">
-          <geom name="tile2_0/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
-        </body>
+        <geom name="tile2_0/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
       </frame>
       <frame pos="0.6 0.36 0">
-        <body name="tile2_1/tile">
-          <geom name="tile2_1/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
-        </body>
+        <geom name="tile2_1/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
       </frame>
       <frame pos="0.6 0.6 0">
-        <body name="tile2_2/tile">
-          <geom name="tile2_2/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
-        </body>
+        <geom name="tile2_2/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
       </frame>
       <frame pos="0.84 0.12 0">
-        <body name="tile3_0/tile">
-          <geom name="tile3_0/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
-        </body>
+        <geom name="tile3_0/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
       </frame>
       <frame pos="0.84 0.36 0">
-        <body name="tile3_1/tile">
-          <geom name="tile3_1/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
-        </body>
+        <geom name="tile3_1/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
       </frame>
       <frame pos="0.84 0.6 0">
-        <body name="tile3_2/tile">
-          <geom name="tile3_2/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
-        </body>
+        <geom name="tile3_2/surface" size="0.1195 0.1195 0.025" pos="0 0 -0.025" type="box" contype="0" conaffinity="0" rgba="0.25 0.27 0.3 1"/>
       </frame>
     </body>
     <body name="mover0/mover" childclass="mover0/mover" gravcomp="1">
