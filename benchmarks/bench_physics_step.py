@@ -285,7 +285,10 @@ def main() -> None:
         if args.load:
             stored = np.load(args.load, allow_pickle=True)
             scene = stored[f"{env_id}/scene"].item()
-            recordings = list(zip(*(stored[f"{env_id}/{key}"] for key in ("starts", "controls", "body_pos"))))
+            starts, controls, positions = (stored[f"{env_id}/{key}"] for key in ("starts", "controls", "body_pos"))
+            recordings = [
+                (np.asarray(a, float), np.asarray(c, float), p) for a, c, p in zip(starts, controls, positions)
+            ]
         else:
             scene, recordings = record(env_id, args.episodes, seed=1000)
         if args.save:

@@ -254,3 +254,24 @@ def test_infos_are_batched_as_gymnasiums_add_info_batches_them():
     vector.close()
     with pytest.raises(ValueError, match="'a' holds a dict in some envs and not in others"):
         batched_infos([{"a": {"b": 1}}, {"a": 3}], 2)  # Gymnasium would store the 3 inside the nested dict
+
+
+def test_an_idle_worker_has_taken_the_first_period_before_the_next_env_plans():
+    """The calling thread hands a step's first period to the idle worker and waits until the worker has it: without
+    that, the worker would wait for the GIL until the calling thread blocks, after planning every env."""
+    vector = MagBotVectorEnv(3, "MagBot/Reach-v0", num_threads=1)
+    vector.reset(seed=0)
+    futures, taken = [], []
+    run, command = vector._run, vector.envs[1]._command
+    vector._run = lambda *args, **kwargs: futures.append(run(*args, **kwargs)) or futures[-1]
+
+    def command_of_env_1(action):
+        taken.append(futures[0].running() or futures[0].done())  # env 0's period, in a worker by now
+        return command(action)
+
+    vector.envs[1]._command = command_of_env_1
+    for _ in range(20):
+        futures.clear()
+        vector.step(np.zeros(vector.action_space.shape))
+    vector.close()
+    assert taken == [True] * 20
