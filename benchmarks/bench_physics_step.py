@@ -286,6 +286,8 @@ def main() -> None:
             stored = np.load(args.load, allow_pickle=True)
             scene = stored[f"{env_id}/scene"].item()
             starts, controls, positions = (stored[f"{env_id}/{key}"] for key in ("starts", "controls", "body_pos"))
+            if not all(isinstance(p, dict) for p in positions):
+                raise SystemExit(f"{args.load}: recorded before body positions were kept by name: record anew (--save)")
             recordings = [
                 (np.asarray(a, float), np.asarray(c, float), p) for a, c, p in zip(starts, controls, positions)
             ]

@@ -3,12 +3,14 @@ SyncVectorEnv and AsyncVectorEnv, for N envs of one task.
 
 Every vectoriser steps the same seeded random actions (episode ends and autoresets included). The timings are
 interleaved: each repeat times every vectoriser in turn for ``--steps`` vector steps, so that all of them share the
-machine's load of the moment; the table gives the medians over the repeats and the ratios to Sync. A second table
-gives the native env's scaling with its physics threads at one N; a last line the parts of one env's step (what
-runs in Python, one env after the other, and the physics, which runs in the pool), which bound the native env's
-speed-up on C cores to (python + physics) / max(python, (python + physics) / C); and the physics alone of N envs
-run side by side in C threads against one after the other, the machine's own ceiling for any threaded vector env;
-the same for MuJoCo's own threaded rollout, with no Python at all; and the cost of batching one step's infos.
+machine's load of the moment; the table gives the medians over the repeats of the rates and of the ratios to Sync
+in the same repeat. A second table gives the native env's scaling with its physics threads at one N. The last lines:
+the physics alone of N envs run side by side in C threads against one after the other, and the same for MuJoCo's
+own threaded rollout, with no Python at all (the machine's own ceilings for any threaded vector env); the cost of
+batching one step's infos; and the parts of one env's step (what runs in Python, one env after the other, and the
+physics, which runs in the pool), which bound the native env's speed-up on C cores to (python + physics) /
+max(python, (python + physics') / C), physics' the physics' core time when C threads run it side by side
+(:func:`speed_up_bound`).
 Run: ``python benchmarks/bench_vector.py [--task MagBot/Reach-v0] [--sizes 1 2 4 8 16] [--steps 50] [--repeats 3]``.
 """
 
@@ -40,8 +42,10 @@ def steps_per_second(vector, actions: np.ndarray) -> float:
     return actions.shape[0] * vector.num_envs / (time.perf_counter() - begin)
 
 
-def measure(task: str, makers: dict, steps: int, repeats: int) -> dict[str, float]:
-    """Median env steps per second of each vectoriser (label -> factory), timed in turn in each repeat."""
+def measure(task: str, makers: dict, steps: int, repeats: int) -> tuple[dict[str, float], dict[str, float]]:
+    """Per vectoriser (label -> factory), timed in turn in each repeat: the median env steps per second, and the
+    median over the repeats of its ratio to the last vectoriser's rate in the same repeat (paired, so that both
+    share the machine's speed of the moment)."""
     vectors = {label: factory() for label, factory in makers.items()}
     rng = np.random.default_rng(0)
     space = next(iter(vectors.values())).action_space
@@ -55,7 +59,9 @@ def measure(task: str, makers: dict, steps: int, repeats: int) -> dict[str, floa
             rates[label].append(steps_per_second(vector, actions))
     for vector in vectors.values():
         vector.close()
-    return {label: statistics.median(values) for label, values in rates.items()}
+    base = rates[list(vectors)[-1]]
+    ratios = {label: statistics.median(np.array(values) / np.array(base)) for label, values in rates.items()}
+    return {label: statistics.median(values) for label, values in rates.items()}, ratios
 
 
 def step_parts(task: str, steps: int) -> dict[str, float]:
@@ -184,23 +190,22 @@ def main() -> None:
     print(f"{args.task}, {cores} cores; env steps per second (median of {args.repeats} x {args.steps} vector steps)")
     print(f"{'N':>3} {'native':>8} {'sync':>8} {'async':>8} {'native/sync':>12} {'async/sync':>11}  native threads")
     for n in args.sizes:
-        makers = {kind: (lambda kind=kind, n=n: make(args.task, kind, n)) for kind in ("native", "sync", "async")}
-        rate = measure(args.task, makers, args.steps, args.repeats)
+        makers = {kind: (lambda kind=kind, n=n: make(args.task, kind, n)) for kind in ("native", "async", "sync")}
+        rate, ratio = measure(args.task, makers, args.steps, args.repeats)
         print(f"{n:>3} {rate['native']:>8.0f} {rate['sync']:>8.0f} {rate['async']:>8.0f} "
-              f"{rate['native'] / rate['sync']:>12.2f} {rate['async'] / rate['sync']:>11.2f}  {default_threads(n)}",
-              flush=True)  # fmt: skip
+              f"{ratio['native']:>12.2f} {ratio['async']:>11.2f}  {default_threads(n)}", flush=True)  # fmt: skip
     n = args.threads_at
     threads = sorted({0, 1, 2, cores, 2 * cores} - {None})
     makers = {f"{t}": (lambda t=t: make(args.task, "native", n, t)) for t in threads}
     makers["sync"] = lambda: make(args.task, "sync", n)
-    rate = measure(args.task, makers, args.steps, args.repeats)
+    rate, ratio = measure(args.task, makers, args.steps, args.repeats)
     print(f"\nnative env at N = {n} by physics threads (0: in the calling thread); env steps per second, ratio to sync")
     for label in makers:
-        print(f"  {label:>5} {rate[label]:>8.0f} {rate[label] / rate['sync']:>6.2f}")
+        print(f"  {label:>5} {rate[label]:>8.0f} {ratio[label]:>6.2f}")
     parts = step_parts(args.task, 20 * args.steps)
     python_ms = parts["command"] + parts["plan"] + parts["outcome"]
     ceiling = physics_ceiling(args.task, n, cores, args.repeats)
-    # The bound with the physics as fast as one core and with it as fast as it runs in threads (the line above).
+    # The bound with the physics as fast as one core and with it as fast as it runs in threads (measured just now).
     bounds = [speed_up_bound(python_ms, parts["physics"], cores, speed_up) for speed_up in (cores, ceiling)]
     print(f"\nthe physics alone of {n} envs in {cores} threads: {ceiling:.2f}x one after the other")
     pure = rollout_ceiling(args.task, n, cores, max(args.repeats, 5))

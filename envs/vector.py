@@ -5,8 +5,8 @@ Python of the others.
 default for these ids). One step: every env's action is checked first (one ``ValueError`` names the env and
 changes nothing), then each env in turn plans its period in Python and hands its physics (``mujoco.rollout``, which
 releases the GIL) to a thread pool, so that the 40 physics steps of the first envs run while the later ones plan;
-the calling thread hands the first period to an idle worker (it waits until the worker has it: otherwise the worker
-waits for the GIL), reads each env's outcome as soon as its period has run and, where none is ready, runs a
+the calling thread hands the first period to each idle worker (it waits until the worker has it: otherwise the
+worker waits for the GIL), reads each env's outcome as soon as its period has run and, where none is ready, runs a
 period no worker has started. Each env keeps its own ``MjData``, so the results are bit-identical to
 :class:`gymnasium.vector.SyncVectorEnv` over ``gymnasium.make`` of the same id on the same seeds: autoreset
 (all three :class:`~gymnasium.vector.AutoresetMode`), the time limit, ``final_obs`` / ``final_info`` and the
@@ -210,10 +210,14 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 env = self.envs[i]
                 reports[i] = env._command(actions[i])
                 env.sim.begin_period()
-                taken = threading.Event() if k < self.num_threads else None  # a worker idle since the last step
+                idle = self._pool is not None and k < self.num_threads  # a worker idle since the last step
+                taken = threading.Event() if idle else None
                 running[i] = self._run(env.sim, inline=False, taken=taken)
-                if taken is not None:
-                    taken.wait()  # until it has the period: otherwise it waits for the GIL until this thread blocks
+                # Until the worker has it: otherwise it waits for the GIL until this thread blocks. Where no worker
+                # takes it (a pool without live threads, as in a forked process), this thread runs it.
+                while taken is not None and not taken.wait(0.005) and not running[i].done():
+                    if running[i].cancel():
+                        running[i] = self._run(env.sim, inline=True)
             queued = list(running)  # periods a worker may not have started yet
             while len(results) < self.num_envs:
                 ready = [

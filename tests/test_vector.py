@@ -275,3 +275,30 @@ def test_an_idle_worker_has_taken_the_first_period_before_the_next_env_plans():
         vector.step(np.zeros(vector.action_space.shape))
     vector.close()
     assert taken == [True] * 20
+
+
+def _step_in_child(vector, action, results) -> None:
+    results.put(vector.step(action)[:4])
+
+
+def test_a_forked_copy_steps_without_its_pool_threads():
+    """A process forked from one holding a vector env (fork-based multiprocessing) has the pool but none of its
+    threads: the calling thread runs the period no worker takes, and the child steps as the parent does."""
+    import multiprocessing
+
+    vector = MagBotVectorEnv(2, "MagBot/Reach-v0", num_threads=1)
+    vector.reset(seed=0)
+    action = np.full(vector.action_space.shape, 0.5)
+    vector.step(action)  # the pool's thread exists now
+    context = multiprocessing.get_context("fork")
+    results = context.Queue()
+    child = context.Process(target=_step_in_child, args=(vector, action, results))
+    child.start()
+    try:
+        child_step = results.get(timeout=60)  # queue.Empty, a failure, if the child hangs
+        child.join(timeout=60)
+    finally:
+        child.kill()
+    assert child.exitcode == 0
+    assert_same(vector.step(action)[:4], child_step)
+    vector.close()
