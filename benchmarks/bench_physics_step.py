@@ -33,7 +33,7 @@ import numpy as np
 
 import envs  # noqa: F401  (registers the environments)
 from magbot_rl.experts import expert_for
-from magbot_rl.model.scene import SceneConfig, build_spec
+from magbot_rl.model.scene import SceneConfig, build_spec, tile_position_m
 
 # The full physics state plus the solver's warm start; not the applied body forces (always zero here), whose size
 # is the number of bodies, which the old and the new model do not share.
@@ -88,16 +88,18 @@ def previous_spec(config: SceneConfig) -> mujoco.MjSpec:
     return spec
 
 
+# What a tile's geom in tile.xml sets (the rest are MuJoCo's defaults there).
+_TILE_GEOM_FIELDS = ("type", "size", "pos", "rgba", "contype", "conaffinity", "friction", "solref", "solimp", "condim",
+                     "priority", "margin", "gap")  # fmt: skip
+
+
 def _tile_bodies(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     """Each tile's geom back in a body of its own, ``tile<i>_<j>/tile`` (the scene before the tiles shared one)."""
-    half = config.layout.tile_size_m / 2
     for i, j in zip(*np.nonzero(config.layout.mask)):
         geom = spec.geom(f"tile{i}_{j}/surface")
-        fields = ("type", "size", "pos", "rgba", "contype", "conaffinity", "friction", "solref", "solimp", "condim",
-                  "priority", "margin", "gap")  # fmt: skip
-        attributes = {field: getattr(geom, field) for field in fields}
+        attributes = {field: getattr(geom, field) for field in _TILE_GEOM_FIELDS}
         spec.delete(geom)
-        body = spec.body("tiles").add_body(name=f"tile{i}_{j}/tile", pos=[i * 2 * half + half, j * 2 * half + half, 0])
+        body = spec.body("tiles").add_body(name=f"tile{i}_{j}/tile", pos=tile_position_m(config.layout, i, j))
         body.add_geom(name=f"tile{i}_{j}/surface", **attributes)
 
 

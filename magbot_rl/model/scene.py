@@ -337,6 +337,12 @@ def _add_contact_sensor(spec: mujoco.MjSpec, name: str, first: tuple, second: tu
     )
 
 
+def tile_position_m(layout: TileLayout, i: int, j: int) -> list[float]:
+    """Where tile ``(i, j)`` of ``layout`` is attached: the centre of its top face ``[x, y, 0]`` (m)."""
+    half = layout.tile_size_m / 2
+    return [i * 2 * half + half, j * 2 * half + half, 0.0]
+
+
 def tile_block_name(block: int) -> str:
     """Name of the collision box of the tile layout's block ``block`` (:attr:`TileLayout.rectangles`)."""
     return f"tiles/block{block}"
@@ -396,9 +402,8 @@ def build_spec(config: SceneConfig) -> mujoco.MjSpec:
     surface = tile_spec.geom("surface")
     _add_tile_blocks(tiles, config.layout, surface)
     surface.contype = surface.conaffinity = 0  # every tile drawn only: the blocks collide
-    half = config.layout.tile_size_m / 2
     for i, j in zip(*np.nonzero(config.layout.mask)):
-        frame = tiles.add_frame(pos=[i * 2 * half + half, j * 2 * half + half, 0.0])
+        frame = tiles.add_frame(pos=tile_position_m(config.layout, i, j))
         spec.attach(tile_spec.copy(), prefix=f"tile{i}_{j}/", frame=frame)
 
     mover_spec = mujoco.MjSpec.from_file(str(ASSETS / "mover.xml"))
