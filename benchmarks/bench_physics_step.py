@@ -33,7 +33,7 @@ import numpy as np
 
 import envs  # noqa: F401  (registers the environments)
 from magbot_rl.experts import expert_for
-from magbot_rl.model.scene import SceneConfig, build_spec, tile_position_m
+from magbot_rl.model.scene import TILE_BLOCK_PREFIX, SceneConfig, build_spec, tile_position_m
 
 # The full physics state plus the solver's warm start; not the applied body forces (always zero here), whose size
 # is the number of bodies, which the old and the new model do not share.
@@ -71,7 +71,7 @@ def previous_spec(config: SceneConfig) -> mujoco.MjSpec:
     spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
     for geom in spec.geoms:
         role = _role(geom.name)
-        if geom.name.startswith("tiles/block"):
+        if geom.name.startswith(TILE_BLOCK_PREFIX):
             geom.contype = geom.conaffinity = 0
         elif role is not None and (geom.contype or geom.conaffinity or geom.name.endswith("/surface")):
             geom.contype, geom.conaffinity = _PREVIOUS_BITS[role]
@@ -116,7 +116,7 @@ def _movers_off_tiles(model: mujoco.MjModel) -> None:
 def _per_tile(model: mujoco.MjModel) -> None:
     for g in range(model.ngeom):
         name = model.geom(g).name
-        if name.startswith("tiles/block"):
+        if name.startswith(TILE_BLOCK_PREFIX):
             model.geom_contype[g] = model.geom_conaffinity[g] = 0
         elif name.startswith("tile") and name.endswith("/surface"):
             model.geom_contype[g], model.geom_conaffinity[g] = _PREVIOUS_BITS["tile"]

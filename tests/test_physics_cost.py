@@ -11,7 +11,14 @@ import pytest
 from magbot_rl import sample_reachable_poses
 from magbot_rl.model.constants import CUBE_HALF_M
 from magbot_rl.model.layout import TileLayout
-from magbot_rl.model.scene import CubeConfig, MagBotConfig, PedestalConfig, SceneConfig, build_model
+from magbot_rl.model.scene import (
+    TILE_BLOCK_PREFIX,
+    CubeConfig,
+    MagBotConfig,
+    PedestalConfig,
+    SceneConfig,
+    build_model,
+)
 from magbot_rl.sim.simulation import Simulation
 
 LEGS = ("platform", "link1", "link2", "link3", "base1", "base2", "base3")  # the parts that no longer meet the tiles
@@ -154,7 +161,7 @@ def test_the_tiles_collide_as_blocks_that_cover_exactly_the_tiles(layout):
     else (checked at random points 1 mm or more from any tile edge), at the tiles' top face z = 0 and their 5 cm
     depth, with the tiles' contact bits; the tiles' own boxes are drawn only."""
     model = build_model(SceneConfig(layout=layout, magbots=()))
-    blocks = [g for g in range(model.ngeom) if model.geom(g).name.startswith("tiles/block")]
+    blocks = [g for g in range(model.ngeom) if model.geom(g).name.startswith(TILE_BLOCK_PREFIX)]
     assert len(blocks) == len(layout.rectangles) <= layout.mask.sum()
     for g in range(model.ngeom):
         if model.geom(g).name.endswith("/surface"):

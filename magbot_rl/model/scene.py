@@ -343,9 +343,12 @@ def tile_position_m(layout: TileLayout, i: int, j: int) -> list[float]:
     return [i * 2 * half + half, j * 2 * half + half, 0.0]
 
 
+TILE_BLOCK_PREFIX = "tiles/block"  # the tile blocks' collision boxes: tiles/block0, tiles/block1, ...
+
+
 def tile_block_name(block: int) -> str:
     """Name of the collision box of the tile layout's block ``block`` (:attr:`TileLayout.rectangles`)."""
-    return f"tiles/block{block}"
+    return f"{TILE_BLOCK_PREFIX}{block}"
 
 
 def _add_tile_blocks(tiles: mujoco.MjsBody, layout: TileLayout, surface: mujoco.MjsGeom) -> None:
