@@ -4,7 +4,13 @@
 
 import sys
 
-from magbot_rl.evaluation import main  # importing magbot_rl chooses MUJOCO_GL for --video without a display
-
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        # importing magbot_rl chooses MUJOCO_GL for --video without a display; here, so that a Ctrl-C while it
+        # loads is one line too
+        from magbot_rl.evaluation import main
+
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print("\ninterrupted", file=sys.stderr)
+        sys.exit(130)

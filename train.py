@@ -4,7 +4,11 @@
 
 import sys
 
-from magbot_rl.training import main
-
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        from magbot_rl.training import main  # imported here: a Ctrl-C while it loads (a second or two) is one line too
+
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print("\ninterrupted", file=sys.stderr)
+        sys.exit(130)

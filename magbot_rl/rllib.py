@@ -56,6 +56,9 @@ CHECKPOINT_DIR = "rllib"  # RLlib's checkpoint inside a unit
 PROGRESS_FILE = "progress.csv"
 POLICY = "default_policy"  # RLlib's module id of a single-agent run
 SHARED_POLICY = "shared"  # the one module of a PettingZoo run (parameter sharing)
+# RLlib's single-agent episode replay buffers and the counterparts that hold a PettingZoo env's multi-agent episodes
+MULTI_AGENT_BUFFERS = {"EpisodeReplayBuffer": "MultiAgentEpisodeReplayBuffer",
+                       "PrioritizedEpisodeReplayBuffer": "MultiAgentPrioritizedEpisodeReplayBuffer"}  # fmt: skip
 INSTALL_HINT = 'the RLlib engine needs the rllib extra: pip install -e ".[rllib]"'
 # RLlib's default model fields that a config may set, with their YAML types (DefaultModelConfig).
 MODEL_KEYS: dict[str, tuple[type, ...]] = {
@@ -359,10 +362,14 @@ def algorithm_config(config: RLlibConfig, multi_agent: bool = True):
         .callbacks(_success_callback_class())
         .debugging(seed=config.seed, log_level="WARN")
     )
-    if multi_agent and is_parallel_env(
-        config.env.id
-    ):  # one module for every agent (parameter sharing, as the SB3 engine does)
+    if multi_agent and is_parallel_env(config.env.id):
+        # One module for every agent (parameter sharing, as the SB3 engine does).
         algo_config = algo_config.multi_agent(policies={SHARED_POLICY}, policy_mapping_fn=_shared_policy_of)
+        buffer = getattr(algo_config, "replay_buffer_config", None)  # SAC's: the configs' choice or RLlib's default
+        if buffer and buffer.get("type") in MULTI_AGENT_BUFFERS:  # a single-agent buffer fails at the first update
+            algo_config = algo_config.training(
+                replay_buffer_config={**buffer, "type": MULTI_AGENT_BUFFERS[buffer["type"]]}
+            )
     return algo_config
 
 
@@ -372,8 +379,11 @@ def _shared_policy_of(agent_id, episode, **kwargs) -> str:
 
 def connect(config: RLlibConfig) -> bool:
     """Start or join Ray: ``ray.address``, else ``RAY_ADDRESS``, else a local Ray with ``ray.num_cpus``. Returns
-    whether this call started it (and so should shut it down); a Ray already running in the process is used."""
+    whether this call started it (and so should shut it down); a Ray already running in the process is used.
+    RunError for a cluster address that does not answer (Ray itself retries for minutes)."""
     import ray
+
+    from magbot_rl.training import RunError
 
     if ray.is_initialized():
         return False
@@ -385,7 +395,11 @@ def connect(config: RLlibConfig) -> bool:
 
         runtime_env = {"py_modules": [str(Path(magbot_rl.__file__).parent), str(Path(envs.__file__).parent)]}
     if address:
-        ray.init(address=address, runtime_env=runtime_env, logging_level="WARNING")
+        _require_reachable(address)
+        try:
+            ray.init(address=address, runtime_env=runtime_env, logging_level="WARNING")
+        except ConnectionError as error:  # "auto" with no Ray running on this machine, among others
+            raise RunError(f"cannot join Ray at {address!r}: {str(error).splitlines()[0]}") from None
     else:
         # Ray runs its workers at niceness 15; the env runners are this training's sampling, not background work,
         # and at 15 they starved on a busy machine (RLlib's sample calls timed out).
@@ -393,6 +407,57 @@ def connect(config: RLlibConfig) -> bool:
         ray.init(num_cpus=config.ray.num_cpus, include_dashboard=False, runtime_env=runtime_env,
                  logging_level="WARNING")  # fmt: skip
     return True
+
+
+def _require_reachable(address: str, timeout_s: float = 10.0) -> None:
+    """RunError unless ``HOST:PORT`` (also as ``ray://HOST:PORT``) accepts a TCP connection within ``timeout_s``;
+    other addresses ("auto", "local") are left to Ray."""
+    import socket
+
+    from magbot_rl.training import RunError
+
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as error:
+        raise RunError(f"cannot reach Ray at {address!r} ({error.strerror or error}): start its head there "
+                       f"(ray start --head --port {port}), or leave ray.address and RAY_ADDRESS unset for a local "
+                       f"Ray") from None  # fmt: skip
+
+
+def resources_needed(config: RLlibConfig) -> dict[str, float]:
+    """What the run's Ray actors reserve: a CPU per env runner times ``num_cpus_per_env_runner``, and a CPU (on
+    the CPU) or a GPU (on CUDA) per remote learner. The driver, which samples and learns itself when those counts
+    are 0, reserves nothing."""
+    r = config.runners
+    cuda = config.device.startswith("cuda")
+    return {"CPU": r.num_env_runners * r.num_cpus_per_env_runner + (0 if cuda else r.num_learners),
+            "GPU": r.num_learners if cuda else 0}  # fmt: skip
+
+
+def _check_resources(config: RLlibConfig, local: bool) -> None:
+    """RunError where a local Ray has fewer CPUs or GPUs than the run's actors reserve (Ray would wait for them
+    forever, printing nothing); on a cluster, which may grow, a line on stderr instead."""
+    import ray
+
+    from magbot_rl.training import RunError
+
+    have = ray.cluster_resources()
+    short = {kind: (needed, have.get(kind, 0.0)) for kind, needed in resources_needed(config).items()
+             if needed > have.get(kind, 0.0)}  # fmt: skip
+    if not short:
+        return
+    r = config.runners
+    what = "; ".join(f"{needed:g} {kind}s reserved, {owned:g} in Ray" for kind, (needed, owned) in short.items())
+    fix = (f"runners.num_env_runners {r.num_env_runners} x runners.num_cpus_per_env_runner "
+           f"{r.num_cpus_per_env_runner} plus runners.num_learners {r.num_learners}")  # fmt: skip
+    if local:
+        raise RunError(f"the run needs more than this machine's Ray has ({what}): lower {fix}, or raise ray.num_cpus, "
+                       f"or join a larger cluster (ray.address)")  # fmt: skip
+    print(f"warning: the Ray cluster has too little for the run now ({what}, from {fix}): it waits until Ray can "
+          f"place them (Ctrl-C to stop)", file=sys.stderr, flush=True)  # fmt: skip
 
 
 # ---------------------------------------------------------------------- checkpoints
@@ -473,12 +538,23 @@ def train(config: RLlibConfig, root: str | Path = "runs", resume: str | Path | N
         import ray.rllib  # noqa: F401
     except ImportError:
         raise RunError(INSTALL_HINT) from None
-    if resume is not None:
-        run_dir, named = resolve_resume(Path(resume))
-    else:
-        run_dir, named = new_run_dir(Path(root), config), None
-    with run_lock(run_dir):
-        return _train_locked(config, run_dir, resume is not None, named, command)
+    run_dir, named = resolve_resume(Path(resume)) if resume is not None else (None, None)
+    started_ray = False
+    try:
+        try:  # Ray first: a cluster that does not answer, or is too small, leaves no run folder behind
+            started_ray = connect(config)
+            _check_resources(config, local=started_ray and not (config.ray.address or os.environ.get("RAY_ADDRESS")))
+        except KeyboardInterrupt:
+            made = "" if run_dir else ", no run folder made"
+            raise RunError(f"interrupted while Ray started: nothing trained{made}") from None
+        run_dir = run_dir or new_run_dir(Path(root), config)
+        with run_lock(run_dir):
+            return _train_locked(config, run_dir, resume is not None, named, command)
+    finally:
+        if started_ray:
+            import ray
+
+            ray.shutdown()
 
 
 def _train_locked(config: RLlibConfig, run_dir: Path, resuming: bool, named: Path | None, command: str | None):
@@ -500,14 +576,19 @@ def _train_locked(config: RLlibConfig, run_dir: Path, resuming: bool, named: Pat
     import torch
 
     torch.set_num_threads(config.torch_threads)
-    started_ray = connect(config)
     algo = None
     try:
-        register_envs(config.env.id)
-        algo = algorithm_config(config).build_algo()
-        if unit is not None:
-            algo.restore_from_path(str((unit / CHECKPOINT_DIR).resolve()))
-            print(f"resuming from {unit} (step {steps}, iteration {iteration})", flush=True)
+        try:
+            register_envs(config.env.id)
+            algo = algorithm_config(config).build_algo()
+            if unit is not None:
+                algo.restore_from_path(str((unit / CHECKPOINT_DIR).resolve()))
+                print(f"resuming from {unit} (step {steps}, iteration {iteration})", flush=True)
+        except KeyboardInterrupt:
+            found = "the run has no checkpoint yet" if unit is None else f"its newest checkpoint is still {unit}"
+            print(f"\ninterrupted while the algorithm was built: nothing trained, nothing to save ({found}); "
+                  f"python train.py --resume {run_dir} starts it again", file=sys.stderr)  # fmt: skip
+            return run_dir, False
         return _loop(config, algo, run_dir, steps, iteration, StopRequest)
     except OSError as error:
         where = getattr(error, "filename", "") or run_dir
@@ -518,10 +599,6 @@ def _train_locked(config: RLlibConfig, run_dir: Path, resuming: bool, named: Pat
             algo.stop()
             if logdir.is_dir() and not any(logdir.iterdir()):  # Ray Tune's empty trial folder in ~/ray_results
                 logdir.rmdir()
-        if started_ray:
-            import ray
-
-            ray.shutdown()
 
 
 def _loop(config: RLlibConfig, algo, run_dir: Path, steps: int, iteration: int, stop_request) -> tuple[Path, bool]:

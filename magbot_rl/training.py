@@ -846,6 +846,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, RunError, DemoError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # before the training loop, which handles Ctrl-C itself (imports, Ray, envs)
+        print("\ninterrupted before training began: nothing trained, no checkpoint changed", file=sys.stderr)
+        return 130
     if finished and not args.no_eval:
         return final_evaluation(run_dir, config.eval.episodes)
     return 0

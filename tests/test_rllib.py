@@ -153,3 +153,62 @@ def test_ppo_on_the_movers_pettingzoo_env(ray_session, tmp_path):
     assert evaluate([str(run_dir), "--episodes", "1", "--json", str(report)]) == 0
     metrics = json.loads(report.read_text())
     assert metrics["agents"] == ["mover0", "mover1", "mover2"] and metrics["episodes"] == 1
+
+
+@pytest.mark.parametrize("buffer", ["EpisodeReplayBuffer", None])
+def test_sac_on_the_movers_pettingzoo_env_learns_from_its_multi_agent_episodes(ray_session, tmp_path, buffer):
+    """SAC on a PettingZoo env with the single-agent configs' replay buffer, or RLlib's default one: RLlib's
+    single-agent episode buffers cannot hold multi-agent episodes (they failed at the first update), so the engine
+    takes their multi-agent counterparts. Trains past the start of learning and evaluates per agent."""
+    from magbot_rl.evaluation import main as evaluate
+    from magbot_rl.rllib import algorithm_config
+    from magbot_rl.training import train
+
+    overrides = ["env.id=magbot_movers_v0", "env.kwargs={task: reach}", "total_timesteps=48",
+                 "algorithm.training.num_steps_sampled_before_learning_starts=16",
+                 "algorithm.training.train_batch_size_per_learner=8", "algorithm.model.fcnet_hiddens=[8]",
+                 "checkpoint_every_steps=0"]  # fmt: skip
+    import yaml
+
+    data = yaml.safe_load((ROOT / "configs/reach_sac_rllib.yaml").read_text())
+    if buffer is None:
+        del data["algorithm"]["training"]["replay_buffer_config"]
+    (tmp_path / "sac.yaml").write_text(yaml.safe_dump(data))
+    config = load_config(tmp_path / "sac.yaml", overrides)
+    expected = "MultiAgentEpisodeReplayBuffer" if buffer else "MultiAgentPrioritizedEpisodeReplayBuffer"
+    assert algorithm_config(config).replay_buffer_config["type"] == expected
+    run_dir, finished = train(config, tmp_path, progress_bar=False)
+    assert finished
+    report = tmp_path / "eval.json"
+    assert evaluate([str(run_dir), "--episodes", "1", "--json", str(report)]) == 0
+    assert json.loads(report.read_text())["agents"] == ["mover0", "mover1", "mover2"]
+
+
+def test_a_run_that_needs_more_than_the_local_ray_has_is_refused_before_it_waits(ray_session):
+    """Ray waits silently for CPUs it does not have: 4 env runners on the 2 CPUs of this Ray (the fixture's) are
+    refused with one line naming the keys; the reservations counted by hand."""
+    from magbot_rl.rllib import _check_resources, resources_needed
+    from magbot_rl.training import RunError
+
+    config = load_config("reach_ppo_rllib", ["runners.num_env_runners=4", "runners.num_learners=1"])
+    assert resources_needed(config) == {"CPU": 4 * 1 + 1, "GPU": 0}
+    with pytest.raises(RunError, match=r"5 CPUs reserved, 2 in Ray\): lower runners.num_env_runners 4 x "):
+        _check_resources(config, local=True)
+    _check_resources(load_config("reach_ppo_rllib", ["runners.num_env_runners=2"]), local=True)  # fits: no error
+
+
+def test_an_address_where_no_ray_answers_is_refused_at_once():
+    """Ray retries an unreachable cluster for minutes; the engine tries the port first (a port just freed here:
+    nothing listens there)."""
+    import socket
+
+    from magbot_rl.rllib import _require_reachable
+    from magbot_rl.training import RunError
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    for address in (f"127.0.0.1:{port}", f"ray://127.0.0.1:{port}"):
+        with pytest.raises(RunError, match=rf"cannot reach Ray at '{address}' \(.*\): start its head there"):
+            _require_reachable(address)
+    _require_reachable("auto")  # left to Ray
