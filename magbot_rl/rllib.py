@@ -557,8 +557,24 @@ def train(config: RLlibConfig, root: str | Path = "runs", resume: str | Path | N
             ray.shutdown()
 
 
+def _rewind_progress(progress: Path, iteration: int) -> None:
+    """Drop the lines of ``progress.csv`` after training iteration ``iteration`` (the checkpoint resumed from):
+    those iterations are trained again."""
+    if not progress.is_file():
+        return
+    with open(progress, newline="") as file:
+        rows = list(csv.DictReader(file))
+    kept = [row for row in rows if int(row["iteration"]) <= iteration]
+    if len(kept) < len(rows):
+        text = io.StringIO()
+        writer = csv.DictWriter(text, PROGRESS_FIELDS)
+        writer.writeheader()
+        writer.writerows(kept)
+        persistence.write_atomic(progress, text.getvalue().encode())
+
+
 def _train_locked(config: RLlibConfig, run_dir: Path, resuming: bool, named: Path | None, command: str | None):
-    from magbot_rl.training import RunError, StopRequest, record_run
+    from magbot_rl.training import RunError, StopRequest, _set_aside_newer, record_run
 
     print(f"run folder: {run_dir} (RLlib {config.algorithm.name})", flush=True)
     unit, steps, iteration = None, 0, 0
@@ -572,6 +588,8 @@ def _train_locked(config: RLlibConfig, run_dir: Path, resuming: bool, named: Pat
             if named is not None:
                 raise RunError(str(error)) from None
             print("resuming from step 0: the run has no checkpoint yet, so it trains again from the start")
+        _set_aside_newer(run_dir, steps)  # a named older checkpoint, or newer damaged ones: not the run's newest now
+        _rewind_progress(run_dir / PROGRESS_FILE, iteration)
     record_run(run_dir, config, command)
     import torch
 
@@ -758,13 +776,17 @@ def evaluate_run(args, env_kwargs: dict, outputs: dict) -> dict:
     except ImportError:
         raise evaluation.EvalError(f"{args.checkpoint!r} is an RLlib run: {INSTALL_HINT}") from None
     path = Path(args.checkpoint)
+    if not path.exists():  # a mistyped checkpoint inside a run folder is not the run's newest
+        raise evaluation.EvalError(f"checkpoint {str(path)!r} does not exist")
     run_dir = run_folder_of(path)
     config = rllib_config_from_dict(read_run_config(run_dir))
     named = next((p for p in (path, *path.parents) if CHECKPOINT_PATTERN.fullmatch(p.name) and p.is_dir()), None)
+    named = None if named is None or named == run_dir else named
     try:
-        _, unit, _ = newest_checkpoint(run_dir, None if named is None or named == run_dir else named)
+        _, unit, _ = newest_checkpoint(run_dir, named)
     except persistence.BrokenCheckpointError as error:
-        raise evaluation.EvalError(f"{error}: that checkpoint is incomplete or damaged; name another one") from None
+        advice = "that checkpoint is incomplete or damaged; name another one" if named else "train it first"
+        raise evaluation.EvalError(f"{error}: {advice}") from None
     env_id = args.env or config.env.id
     env_kwargs = {**config.env.kwargs, **env_kwargs}
     env_kwargs.pop("render_mode", None)

@@ -138,6 +138,19 @@ def test_ppo_on_reach_trains_checkpoints_and_evaluates(ray_session, tmp_path, ca
     assert json.loads(report.read_text())["policy"].endswith("256_steps")
     assert "skipping checkpoint" in capsys.readouterr().err
 
+    # A mistyped checkpoint is refused, not taken for the newest.
+    assert evaluate([str(run_dir / "checkpoints" / "129_steps"), "--episodes", "1"]) != 0
+    assert f"checkpoint '{run_dir / 'checkpoints' / '129_steps'}' does not exist" in capsys.readouterr().err
+
+    # Resuming from an older checkpoint sets the newer ones aside and trains its later iterations again.
+    older = run_dir / "checkpoints" / "128_steps"
+    assert train_main(["--resume", str(older), "--set", "total_timesteps=256", "--no-eval", "--no-progress"]) == 0
+    assert [steps for steps, _ in checkpoints(run_dir)] == [128, 256]
+    assert sorted(p.name.split("-")[0] for p in (run_dir / "checkpoints" / "superseded").iterdir()) == [
+        "256_steps", "384_steps"]  # fmt: skip
+    lines = (run_dir / rllib.PROGRESS_FILE).read_text().splitlines()
+    assert [line.split(",")[:2] for line in lines[1:]] == [["1", "128"], ["2", "256"]]
+
 
 def test_ppo_on_the_movers_pettingzoo_env(ray_session, tmp_path):
     """One PPO policy shared by the three mover agents through RLlib's ParallelPettingZooEnv, evaluated per agent."""
