@@ -545,6 +545,10 @@ def _run_and_report(args, env, act, kind, env_id: str, env_kwargs: dict, outputs
     runner, summary and table of the env's kind (Gymnasium or PettingZoo). Returns the metrics."""
     run, summarise, table = kind
     frames: list | None = [] if args.video else None
+    if args.stochastic:  # the sampled actions follow --seed, as the episodes do (Ray and RLlib draw from torch too)
+        import torch
+
+        torch.manual_seed(args.seed)
     records = run(env, act, args.episodes, args.seed, frames, args.video_episodes, progress=True)
     metrics = summarise(records)
     source = "scripted expert" if args.policy == "scripted" else str(args.checkpoint)

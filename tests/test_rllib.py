@@ -138,6 +138,13 @@ def test_ppo_on_reach_trains_checkpoints_and_evaluates(ray_session, tmp_path, ca
     assert json.loads(report.read_text())["policy"].endswith("256_steps")
     assert "skipping checkpoint" in capsys.readouterr().err
 
+    # Sampled actions follow --seed: the same episodes twice.
+    returns = []
+    for _ in range(2):
+        assert evaluate([str(run_dir), "--episodes", "2", "--stochastic", "--json", str(report)]) == 0
+        returns.append(json.loads(report.read_text())["return_mean"])
+    assert returns[0] == returns[1]
+
     # A mistyped checkpoint is refused, not taken for the newest.
     assert evaluate([str(run_dir / "checkpoints" / "129_steps"), "--episodes", "1"]) != 0
     assert f"checkpoint '{run_dir / 'checkpoints' / '129_steps'}' does not exist" in capsys.readouterr().err
