@@ -326,7 +326,8 @@ def load_config(path: str | Path | None, overrides: list[str] = ()) -> TrainConf
     for override in overrides:
         data = apply_override(data, override)
     config = config_from_dict(data, name)
-    check_device(config.device)  # here, not in config_from_dict: eval.py reads GPU runs' configs on CPU machines
+    # Here, not in config_from_dict: eval.py reads GPU runs' configs on CPU machines.
+    check_device(config.device, getattr(config, "engine", "sb3"))
     return config
 
 
@@ -357,21 +358,22 @@ def _read_config_file(path: Path) -> dict:
     return data
 
 
-def check_device(device: str) -> None:
+def check_device(device: str, engine: str = "sb3") -> None:
     """ConfigError if ``device`` names a CUDA or MPS device that this machine's torch does not have (SB3 would train
-    on the CPU instead, silently). Imports torch only for those."""
+    on the CPU instead, silently); the message offers what ``engine`` accepts instead. Imports torch only for those."""
     if not device.startswith(("cuda", "mps")):
         return
     import torch
 
+    instead = "use 'cpu'" if engine == "rllib" else "use 'cpu' or 'auto'"
     if device == "mps":
         if not torch.backends.mps.is_available():
             raise ConfigError("config key 'device': 'mps' is not available here (torch.backends.mps.is_available() "
-                              "is False); use 'cpu' or 'auto'")  # fmt: skip
+                              f"is False); {instead}")  # fmt: skip
         return
     if not torch.cuda.is_available():
         raise ConfigError(f"config key 'device': {device!r} is not available here (torch.cuda.is_available() is False:"
-                          " no GPU, or a CPU-only torch); use 'cpu' or 'auto'")  # fmt: skip
+                          f" no GPU, or a CPU-only torch); {instead}")  # fmt: skip
     index = int(device.partition(":")[2] or 0)
     if index >= torch.cuda.device_count():
         raise ConfigError(f"config key 'device': {device!r} is not available here: {torch.cuda.device_count()} CUDA "

@@ -364,6 +364,8 @@ def test_a_missing_gpu_is_an_error(monkeypatch):
         with pytest.raises(ConfigError, match=rf"config key 'device': '{device}' is not available.*'cpu' or 'auto'"):
             load_config(None, [f"device={device}"])
     load_config(None, ["device=auto"])
+    with pytest.raises(ConfigError, match=r"'cuda' is not available here \(.*\); use 'cpu'$"):  # RLlib has no auto
+        load_config("reach_ppo_rllib", ["device=cuda"])
     monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
     monkeypatch.setattr(torch.cuda, "device_count", lambda: 1)
     load_config(None, ["device=cuda:0"])
