@@ -115,6 +115,8 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         modes = [m.value for m in AutoresetMode]
         if str(getattr(autoreset_mode, "value", autoreset_mode)) not in modes:
             raise ValueError(f"autoreset_mode must be one of {modes}, got {autoreset_mode!r}")
+        if not isinstance(copy, bool | np.bool_):
+            raise ValueError(f"copy must be True or False, got {copy!r}")
         goal = {t.name: t.goal_conditioned for t in TASKS}.get(task, False)
         env_class = MagBotGoalEnv if goal else MagBotEnv
         self.envs: list[MagBotEnv] = [env_class(task, **env_kwargs) for _ in range(num_envs)]

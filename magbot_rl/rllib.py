@@ -742,7 +742,8 @@ def load_policy(unit: Path, config: RLlibConfig, observation_space, action_space
         module.set_state(state)
     except (RuntimeError, KeyError) as error:
         torch_says = " ".join(line.strip() for line in str(error).splitlines()[:2])[:400]
-        raise ValueError(f"checkpoint {unit} does not fit the env's spaces (other env kwargs?): {torch_says}") from None
+        raise ValueError(f"checkpoint {unit} does not fit the module that the run's config.yaml and the env's spaces "
+                         f"make (other env kwargs, or an edited config.yaml?): {torch_says}") from None  # fmt: skip
     module.eval()
     dist_class = module.get_inference_action_dist_cls()
 

@@ -162,7 +162,8 @@ def test_a_bad_action_is_refused_before_any_env_moves():
 @pytest.mark.parametrize(
     "kwargs, match",
     [({"num_threads": -1}, "num_threads"), ({"max_episode_steps": 0}, "max_episode_steps"),
-     ({"autoreset_mode": "sometimes"}, "autoreset_mode must be one of")],
+     ({"autoreset_mode": "sometimes"}, "autoreset_mode must be one of"),
+     ({"copy": "yes"}, r"copy must be True or False, got 'yes'")],
 )  # fmt: skip
 def test_bad_vector_options_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):
