@@ -1,8 +1,8 @@
 # Reach with PPO (on-policy) as configs/reach_ppo.yaml, its 4 environments stepped by the native vector env
 # (envs/vector.py: each env's physics in a thread pool while the next plans; vec_env: native).
-# Measured (README, "Scaling out"): with --set total_timesteps=60000, the same evaluation curve as reach_ppo
-# (95 % from 40,000 steps, 100 % from 50,000), 95 % after 135 s of wall time where reach_ppo took 162 s, one after
-# the other on the idle 2-core machine. Not committed in docs/results (it would be reach_ppo's policy again).
+# Measured (README, "Scaling out"): with --set total_timesteps=60000, the same evaluation curve as reach_ppo in
+# about 0.75 of its wall time, one after the other on the idle 2-core machine. Not committed in docs/results (it would
+# be reach_ppo's policy again).
 env:
   id: MagBot/Reach-v0
   kwargs: {action_mode: gripper}
