@@ -377,16 +377,17 @@ def _shared_policy_of(agent_id, episode, **kwargs) -> str:
     return SHARED_POLICY
 
 
-def connect(config: RLlibConfig) -> bool:
+def connect(config: RLlibConfig) -> tuple[bool, bool]:
     """Start or join Ray: ``ray.address``, else ``RAY_ADDRESS``, else a local Ray with ``ray.num_cpus``. Returns
-    whether this call started it (and so should shut it down); a Ray already running in the process is used.
-    RunError for a cluster address that does not answer (Ray itself retries for minutes)."""
+    whether this call started Ray (and so should shut it down) and whether that Ray is a local one of this
+    process (not a cluster's); a Ray already running in the process is used as it is. RunError for a cluster
+    address where nothing answers (Ray itself retries for minutes)."""
     import ray
 
     from magbot_rl.training import RunError
 
     if ray.is_initialized():
-        return False
+        return False, False
     address = config.ray.address or os.environ.get("RAY_ADDRESS")
     runtime_env = None
     if config.ray.ship_code:
@@ -394,37 +395,40 @@ def connect(config: RLlibConfig) -> bool:
         import magbot_rl
 
         runtime_env = {"py_modules": [str(Path(magbot_rl.__file__).parent), str(Path(envs.__file__).parent)]}
-    if address:
+    if address and address != "local":
         _require_reachable(address)
         try:
             ray.init(address=address, runtime_env=runtime_env, logging_level="WARNING")
         except ConnectionError as error:  # "auto" with no Ray running on this machine, among others
             raise RunError(f"cannot join Ray at {address!r}: {str(error).splitlines()[0]}") from None
-    else:
-        # Ray runs its workers at niceness 15; the env runners are this training's sampling, not background work,
-        # and at 15 they starved on a busy machine (RLlib's sample calls timed out).
-        os.environ.setdefault("RAY_worker_niceness", "0")
-        ray.init(num_cpus=config.ray.num_cpus, include_dashboard=False, runtime_env=runtime_env,
-                 logging_level="WARNING")  # fmt: skip
-    return True
+        return True, False
+    # Ray runs its workers at niceness 15; the env runners are this training's sampling, not background work,
+    # and at 15 they starved on a busy machine (RLlib's sample calls timed out).
+    os.environ.setdefault("RAY_worker_niceness", "0")
+    ray.init(num_cpus=config.ray.num_cpus, include_dashboard=False, runtime_env=runtime_env,
+             logging_level="WARNING")  # fmt: skip
+    return True, True
 
 
 def _require_reachable(address: str, timeout_s: float = 10.0) -> None:
-    """RunError unless ``HOST:PORT`` (also as ``ray://HOST:PORT``) accepts a TCP connection within ``timeout_s``;
-    other addresses ("auto", "local") are left to Ray."""
+    """RunError unless ``HOST:PORT`` (``ray://HOST:PORT``: Ray's client server) accepts a TCP connection within
+    ``timeout_s`` (per address the host resolves to); other addresses ("auto", bare IPv6, other schemes) are left
+    to Ray."""
     import socket
 
     from magbot_rl.training import RunError
 
+    client = address.startswith("ray://")
     host, _, port = address.removeprefix("ray://").rpartition(":")
-    if not host or not port.isdigit():
+    if "://" in host or not port.isdigit() or not host or (":" in host and not host.startswith("[")):
         return
     try:
         socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
     except OSError as error:
-        raise RunError(f"cannot reach Ray at {address!r} ({error.strerror or error}): start its head there "
-                       f"(ray start --head --port {port}), or leave ray.address and RAY_ADDRESS unset for a local "
-                       f"Ray") from None  # fmt: skip
+        start = ("is Ray's client server running there? (ray start --head starts one on port 10001)" if client else
+                 f"start its head there (ray start --head --port {port})")  # fmt: skip
+        raise RunError(f"cannot reach Ray at {address!r} ({error.strerror or error}): {start}, or leave ray.address "
+                       f"and RAY_ADDRESS unset for a local Ray") from None  # fmt: skip
 
 
 def resources_needed(config: RLlibConfig) -> dict[str, float]:
@@ -451,13 +455,41 @@ def _check_resources(config: RLlibConfig, local: bool) -> None:
         return
     r = config.runners
     what = "; ".join(f"{needed:g} {kind}s reserved, {owned:g} in Ray" for kind, (needed, owned) in short.items())
-    fix = (f"runners.num_env_runners {r.num_env_runners} x runners.num_cpus_per_env_runner "
-           f"{r.num_cpus_per_env_runner} plus runners.num_learners {r.num_learners}")  # fmt: skip
+    fixes = []
+    if "CPU" in short:
+        fixes.append(f"lower runners.num_env_runners {r.num_env_runners} x runners.num_cpus_per_env_runner "
+                     f"{r.num_cpus_per_env_runner}" + (f" plus runners.num_learners {r.num_learners}" if
+                                                        r.num_learners and "GPU" not in short else ""))  # fmt: skip
+    if "GPU" in short:
+        fixes.append(f"lower runners.num_learners {r.num_learners} (a GPU each with device {config.device!r}) or "
+                     f"train on device 'cpu'")  # fmt: skip
+    fix = "; ".join(fixes)
     if local:
-        raise RunError(f"the run needs more than this machine's Ray has ({what}): lower {fix}, or raise ray.num_cpus, "
-                       f"or join a larger cluster (ray.address)")  # fmt: skip
-    print(f"warning: the Ray cluster has too little for the run now ({what}, from {fix}): it waits until Ray can "
-          f"place them (Ctrl-C to stop)", file=sys.stderr, flush=True)  # fmt: skip
+        raise RunError(f"the run needs more than this machine's Ray has ({what}): {fix}; or raise ray.num_cpus, or "
+                       f"join a larger cluster (ray.address)")  # fmt: skip
+    print(f"warning: the Ray cluster has too little for the run now ({what}): it waits until Ray can place them "
+          f"(Ctrl-C to stop; or {fix})", file=sys.stderr, flush=True)  # fmt: skip
+
+
+@contextlib.contextmanager
+def _ray_session(config: RLlibConfig):
+    """Ray joined or started (:func:`connect`) and big enough for the run (:func:`_check_resources`), shut down
+    at the end where this started it. Ctrl-C while Ray starts: ``SetupInterruptedError``."""
+    from magbot_rl.training import SetupInterruptedError
+
+    started, local = False, False
+    try:
+        try:
+            started, local = connect(config)
+            _check_resources(config, local)
+        except KeyboardInterrupt:
+            raise SetupInterruptedError("interrupted while Ray started: nothing trained") from None
+        yield
+    finally:
+        if started:
+            import ray
+
+            ray.shutdown()
 
 
 # ---------------------------------------------------------------------- checkpoints
@@ -538,23 +570,33 @@ def train(config: RLlibConfig, root: str | Path = "runs", resume: str | Path | N
         import ray.rllib  # noqa: F401
     except ImportError:
         raise RunError(INSTALL_HINT) from None
-    run_dir, named = resolve_resume(Path(resume)) if resume is not None else (None, None)
-    started_ray = False
-    try:
-        try:  # Ray first: a cluster that does not answer, or is too small, leaves no run folder behind
-            started_ray = connect(config)
-            _check_resources(config, local=started_ray and not (config.ray.address or os.environ.get("RAY_ADDRESS")))
-        except KeyboardInterrupt:
-            made = "" if run_dir else ", no run folder made"
-            raise RunError(f"interrupted while Ray started: nothing trained{made}") from None
-        run_dir = run_dir or new_run_dir(Path(root), config)
-        with run_lock(run_dir):
-            return _train_locked(config, run_dir, resume is not None, named, command)
-    finally:
-        if started_ray:
-            import ray
+    if resume is None:
+        with _ray_session(config):  # Ray first: one that does not answer, or is too small, leaves no run folder
+            run_dir = new_run_dir(Path(root), config)
+            with run_lock(run_dir):
+                return _train_locked(config, run_dir, None, command)
+    run_dir, named = resolve_resume(Path(resume))
+    with run_lock(run_dir):
+        start = _resume_point(run_dir, named)  # before Ray: a broken checkpoint is told at once
+        with _ray_session(config):
+            return _train_locked(config, run_dir, start, command)
 
-            ray.shutdown()
+
+def _resume_point(run_dir: Path, named: Path | None) -> tuple[int, Path | None, int]:
+    """``(steps, unit, iteration)`` to resume from: ``named`` or the newest whole checkpoint (``(0, None, 0)``,
+    with a line, for a run that has none). RunError for a named checkpoint that is not whole."""
+    from magbot_rl.training import RunError
+
+    for leftover in persistence.remove_temporaries(run_dir / "checkpoints"):
+        print(f"removed {leftover} (left by an interrupted save)", file=sys.stderr)
+    try:
+        steps, unit, manifest = newest_checkpoint(run_dir, named)
+    except persistence.BrokenCheckpointError as error:
+        if named is not None:
+            raise RunError(str(error)) from None
+        print("resuming from step 0: the run has no checkpoint yet, so it trains again from the start")
+        return 0, None, 0
+    return steps, unit, manifest.get("iteration", 0)
 
 
 def _rewind_progress(progress: Path, iteration: int) -> None:
@@ -573,23 +615,12 @@ def _rewind_progress(progress: Path, iteration: int) -> None:
         persistence.write_atomic(progress, text.getvalue().encode())
 
 
-def _train_locked(config: RLlibConfig, run_dir: Path, resuming: bool, named: Path | None, command: str | None):
-    from magbot_rl.training import RunError, StopRequest, _set_aside_newer, record_run
+def _train_locked(config: RLlibConfig, run_dir: Path, start: tuple | None, command: str | None):
+    """Build the algorithm (restored from ``start``, :func:`_resume_point`'s, where the run is resumed) and train."""
+    from magbot_rl.training import RunError, SetupInterruptedError, StopRequest, _set_aside_newer, record_run
 
     print(f"run folder: {run_dir} (RLlib {config.algorithm.name})", flush=True)
-    unit, steps, iteration = None, 0, 0
-    if resuming:
-        for leftover in persistence.remove_temporaries(run_dir / "checkpoints"):
-            print(f"removed {leftover} (left by an interrupted save)", file=sys.stderr)
-        try:
-            steps, unit, manifest = newest_checkpoint(run_dir, named)
-            iteration = manifest.get("iteration", 0)
-        except persistence.BrokenCheckpointError as error:
-            if named is not None:
-                raise RunError(str(error)) from None
-            print("resuming from step 0: the run has no checkpoint yet, so it trains again from the start")
-        _set_aside_newer(run_dir, steps)  # a named older checkpoint, or newer damaged ones: not the run's newest now
-        _rewind_progress(run_dir / PROGRESS_FILE, iteration)
+    steps, unit, iteration = start or (0, None, 0)
     record_run(run_dir, config, command)
     import torch
 
@@ -604,9 +635,13 @@ def _train_locked(config: RLlibConfig, run_dir: Path, resuming: bool, named: Pat
                 print(f"resuming from {unit} (step {steps}, iteration {iteration})", flush=True)
         except KeyboardInterrupt:
             found = "the run has no checkpoint yet" if unit is None else f"its newest checkpoint is still {unit}"
-            print(f"\ninterrupted while the algorithm was built: nothing trained, nothing to save ({found}); "
-                  f"python train.py --resume {run_dir} starts it again", file=sys.stderr)  # fmt: skip
-            return run_dir, False
+            raise SetupInterruptedError(
+                f"interrupted while the algorithm was built: nothing trained, nothing to save "
+                f"({found}); python train.py --resume {run_dir} starts it again"
+            ) from None
+        if start is not None:  # once restored: newer checkpoints and their progress lines are not the run's now
+            _set_aside_newer(run_dir, steps)
+            _rewind_progress(run_dir / PROGRESS_FILE, iteration)
         return _loop(config, algo, run_dir, steps, iteration, StopRequest)
     except OSError as error:
         where = getattr(error, "filename", "") or run_dir
@@ -783,6 +818,9 @@ def evaluate_run(args, env_kwargs: dict, outputs: dict) -> dict:
     config = rllib_config_from_dict(read_run_config(run_dir))
     named = next((p for p in (path, *path.parents) if CHECKPOINT_PATTERN.fullmatch(p.name) and p.is_dir()), None)
     named = None if named is None or named == run_dir else named
+    if named is None and os.path.abspath(path) != os.path.abspath(run_dir):  # e.g. checkpoints/superseded/...
+        raise evaluation.EvalError(f"{str(path)!r} is neither the run folder {str(run_dir)!r} nor one of its "
+                                   f"checkpoints/<N>_steps: name one of those")  # fmt: skip
     try:
         _, unit, _ = newest_checkpoint(run_dir, named)
     except persistence.BrokenCheckpointError as error:

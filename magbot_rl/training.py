@@ -238,6 +238,11 @@ class RunError(RuntimeError):
     """A run folder that cannot be created, locked, written or resumed; the message says what to do."""
 
 
+class SetupInterruptedError(Exception):
+    """Ctrl-C before the training loop (which handles Ctrl-C itself): nothing trained; the message says what the
+    run folder, if any, holds. ``train.py`` prints it and exits with 130."""
+
+
 def record_run(run_dir: Path, config, command: str | None) -> None:
     """Write the run's ``config.yaml`` (atomically) and add its command line to ``command.txt``; RunError where
     the folder cannot be written. Both engines' runs start so."""
@@ -718,9 +723,10 @@ def _train_locked(config, run_dir, resuming, named, command, progress_bar, resum
                 use_demos(config, demonstrations, model, venv, run_dir, progress_bar)
             except KeyboardInterrupt:  # before any checkpoint: a resume starts again from step 0, demos and all
                 _close(venv, eval_env)
-                print(f"\ninterrupted while using the demonstrations: nothing saved; python train.py --resume "
-                      f"{run_dir} starts the run again")  # fmt: skip
-                return run_dir, False
+                raise SetupInterruptedError(
+                    f"interrupted while using the demonstrations: nothing saved; python "
+                    f"train.py --resume {run_dir} starts the run again"
+                ) from None
     else:
         model = load_for_training(config, unit, manifest, venv, run_dir)
         model.set_random_seed(seed)
@@ -846,8 +852,11 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, RunError, DemoError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:  # before the training loop, which handles Ctrl-C itself (imports, Ray, envs)
-        print("\ninterrupted before training began: nothing trained, no checkpoint changed", file=sys.stderr)
+    except SetupInterruptedError as interrupted:
+        print(f"\n{interrupted}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:  # outside the training loop, which handles Ctrl-C itself (imports, setup, clean-up)
+        print("\ninterrupted: a run folder keeps its newest complete checkpoint", file=sys.stderr)
         return 130
     if finished and not args.no_eval:
         return final_evaluation(run_dir, config.eval.episodes)

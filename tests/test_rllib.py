@@ -3,6 +3,7 @@ with a remote env runner, its checkpoints and their evaluation through eval.py's
 skip where the rllib extra is not installed (pip install -e ".[rllib]")."""
 
 import json
+import os
 import pickle
 from pathlib import Path
 
@@ -18,8 +19,6 @@ SKIP_REASON = 'the rllib extra is not installed (pip install -e ".[rllib]")'
 @pytest.fixture(scope="module")
 def ray_session():
     pytest.importorskip("ray.rllib", reason=SKIP_REASON)
-    import os
-
     import ray
 
     before = os.environ.get("RAY_worker_niceness")
@@ -157,6 +156,9 @@ def test_ppo_on_reach_trains_checkpoints_and_evaluates(ray_session, tmp_path, ca
         "256_steps", "384_steps"]  # fmt: skip
     lines = (run_dir / rllib.PROGRESS_FILE).read_text().splitlines()
     assert [line.split(",")[:2] for line in lines[1:]] == [["1", "128"], ["2", "256"]]
+    superseded = next((run_dir / "checkpoints" / "superseded").iterdir())  # not the run's: refused, not replaced
+    assert evaluate([str(superseded), "--episodes", "1"]) != 0
+    assert "is neither the run folder" in capsys.readouterr().err
 
 
 def test_ppo_on_the_movers_pettingzoo_env(ray_session, tmp_path):
@@ -228,7 +230,38 @@ def test_an_address_where_no_ray_answers_is_refused_at_once():
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
-    for address in (f"127.0.0.1:{port}", f"ray://127.0.0.1:{port}"):
-        with pytest.raises(RunError, match=rf"cannot reach Ray at '{address}' \(.*\): start its head there"):
+    hints = {
+        f"127.0.0.1:{port}": f"start its head there \\(ray start --head --port {port}\\)",
+        f"localhost:{port}": "start its head there",
+        f"ray://127.0.0.1:{port}": r"is Ray.s client server running there\? \(ray start --head starts one",
+    }
+    for address, hint in hints.items():
+        with pytest.raises(RunError, match=rf"cannot reach Ray at '{address}' \(.*\): {hint}"):
             _require_reachable(address)
-    _require_reachable("auto")  # left to Ray
+    for address in ("auto", "::1", f"http://127.0.0.1:{port}"):  # left to Ray
+        _require_reachable(address)
+
+
+def test_train_py_refuses_a_ray_that_cannot_run_the_job_before_it_makes_a_run_folder(tmp_path):
+    """End to end, in a process of its own (no Ray in it yet): a cluster address where nothing listens, and a local
+    Ray of 2 CPUs for 4 env runners, each refused with one line and exit code 2; neither leaves a run folder."""
+    pytest.importorskip("ray.rllib", reason=SKIP_REASON)
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    cases = [
+        (f"ray.address=127.0.0.1:{port}", f"cannot reach Ray at '127.0.0.1:{port}'"),
+        ("runners.num_env_runners=4", "the run needs more than this machine's Ray has (4 CPUs reserved, 2 in"),
+    ]
+    for override, message in cases:
+        done = subprocess.run(
+            [sys.executable, str(ROOT / "train.py"), "reach_ppo_rllib", "--set", override, "--set", "ray.num_cpus=2",
+             "--no-eval", "--run-dir", str(tmp_path / "runs")],
+            capture_output=True, text=True, timeout=180, env={**os.environ, "RAY_ADDRESS": ""},
+        )  # fmt: skip
+        assert done.returncode == 2 and f"error: {message}" in done.stderr, done.stderr[-2000:]
+        assert not (tmp_path / "runs").exists()
