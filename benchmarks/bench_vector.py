@@ -11,12 +11,16 @@ batching one step's infos; and the parts of one env's step (what runs in Python,
 physics, which runs in the pool), which bound the native env's speed-up on C cores to (python + physics) /
 max(python, (python + physics') / C), physics' the physics' core time when C threads run it side by side
 (:func:`speed_up_bound`).
-Run: ``python benchmarks/bench_vector.py [--task MagBot/Reach-v0] [--sizes 1 2 4 8 16] [--steps 50] [--repeats 3]``.
+Run: ``python benchmarks/bench_vector.py [--task MagBot/Reach-v0] [--sizes 1 2 4 8 16] [--steps 50] [--repeats 3]``;
+``--added-work``: only the ratio at ``--threads-at`` with Python (GIL held) or C (GIL released) work added to every
+env step of both vectorisers (:func:`extra_work`), what moves the ratio.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import hashlib
 import os
 import statistics
 import time
@@ -178,6 +182,38 @@ def info_batching(task: str, n: int, repeats: int) -> tuple[float, float]:
     return statistics.median(gymnasium_s) / 200 * 1e6, statistics.median(native_s) / 200 * 1e6
 
 
+@contextlib.contextmanager
+def extra_work(python_us: float = 0.0, c_us: float = 0.0):
+    """Every env step, in every vectoriser of this process, does ``python_us`` more of Python holding the GIL (a
+    busy loop before its command) and ``c_us`` more of C with the GIL released (SHA-256 of a buffer after its
+    period's physics, sized by a timing of the hash)."""
+    from envs.magbot_env import MagBotEnv
+    from magbot_rl.sim.simulation import Simulation
+
+    command, run = MagBotEnv._command, Simulation.run_period
+    blob = memoryview(b"x" * (16 << 20))
+    begin = time.perf_counter()
+    hashlib.sha256(blob)
+    size = int(len(blob) * c_us * 1e-6 / (time.perf_counter() - begin))
+
+    def slower_command(env, action):
+        end = time.perf_counter() + python_us * 1e-6
+        while time.perf_counter() < end:
+            pass
+        return command(env, action)
+
+    def slower_run(sim):
+        run(sim)
+        if size:
+            hashlib.sha256(blob[:size])  # releases the GIL for buffers over 2 kB
+
+    MagBotEnv._command, Simulation.run_period = slower_command, slower_run
+    try:
+        yield
+    finally:
+        MagBotEnv._command, Simulation.run_period = command, run
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--task", default="MagBot/Reach-v0")
@@ -185,8 +221,24 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=50, help="vector steps per timing")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads-at", type=int, default=8, help="N of the thread-scaling table")
+    parser.add_argument(
+        "--added-work",
+        action="store_true",
+        help="only this: native/sync at --threads-at with Python or C work added to every env step",
+    )
     args = parser.parse_args()
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    if args.added_work:
+        n = args.threads_at
+        print(f"{args.task}, N = {n}, {cores} cores: native/sync with work added to every env step of both "
+              f"(median of {args.repeats} paired ratios of {args.steps} vector steps)")  # fmt: skip
+        for label, python_us, c_us in (("none", 0, 0), ("Python +100 us", 100, 0), ("Python +200 us", 200, 0),
+                                       ("C +300 us", 0, 300), ("C +600 us", 0, 600)):  # fmt: skip
+            with extra_work(python_us, c_us):
+                makers = {kind: (lambda kind=kind: make(args.task, kind, n)) for kind in ("native", "sync")}
+                _, ratio = measure(args.task, makers, args.steps, args.repeats)
+            print(f"  {label:>15} {ratio['native']:>6.2f}", flush=True)
+        return
     print(f"{args.task}, {cores} cores; env steps per second (median of {args.repeats} x {args.steps} vector steps)")
     print(f"{'N':>3} {'native':>8} {'sync':>8} {'async':>8} {'native/sync':>12} {'async/sync':>11}  native threads")
     for n in args.sizes:
