@@ -327,7 +327,7 @@ def load_config(path: str | Path | None, overrides: list[str] = ()) -> TrainConf
         data = apply_override(data, override)
     config = config_from_dict(data, name)
     # Here, not in config_from_dict: eval.py reads GPU runs' configs on CPU machines.
-    check_device(config.device, getattr(config, "engine", "sb3"))
+    check_device(config)
     return config
 
 
@@ -358,14 +358,16 @@ def _read_config_file(path: Path) -> dict:
     return data
 
 
-def check_device(device: str, engine: str = "sb3") -> None:
-    """ConfigError if ``device`` names a CUDA or MPS device that this machine's torch does not have (SB3 would train
-    on the CPU instead, silently); the message offers what ``engine`` accepts instead. Imports torch only for those."""
+def check_device(config) -> None:
+    """ConfigError if ``config.device`` names a CUDA or MPS device that this machine's torch does not have (SB3 would
+    train on the CPU instead, silently); the message offers what the config's engine accepts instead. Imports torch
+    only for those."""
+    device = config.device
     if not device.startswith(("cuda", "mps")):
         return
     import torch
 
-    instead = "use 'cpu'" if engine == "rllib" else "use 'cpu' or 'auto'"
+    instead = "use 'cpu'" if getattr(config, "engine", "sb3") == "rllib" else "use 'cpu' or 'auto'"
     if device == "mps":
         if not torch.backends.mps.is_available():
             raise ConfigError("config key 'device': 'mps' is not available here (torch.backends.mps.is_available() "

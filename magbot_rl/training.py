@@ -844,7 +844,7 @@ def main(argv: list[str] | None = None) -> int:
             for override in overrides:
                 saved = apply_override(saved, override)
             config = config_from_dict(saved)
-            check_device(config.device, getattr(config, "engine", "sb3"))
+            check_device(config)
         else:
             config = load_config(args.config or DEFAULT_CONFIG, overrides)
         run_dir, finished = train(config, args.run_dir, args.resume, progress_bar=not args.no_progress,
