@@ -457,9 +457,10 @@ def _check_resources(config: RLlibConfig, local: bool) -> None:
     what = "; ".join(f"{needed:g} {kind}s reserved, {owned:g} in Ray" for kind, (needed, owned) in short.items())
     fixes = []
     if "CPU" in short:
+        runners_cpus = r.num_env_runners * r.num_cpus_per_env_runner
+        learners = f" plus runners.num_learners {r.num_learners}" if short["CPU"][0] > runners_cpus else ""
         fixes.append(f"lower runners.num_env_runners {r.num_env_runners} x runners.num_cpus_per_env_runner "
-                     f"{r.num_cpus_per_env_runner}" + (f" plus runners.num_learners {r.num_learners}" if
-                                                        r.num_learners and "GPU" not in short else ""))  # fmt: skip
+                     f"{r.num_cpus_per_env_runner}{learners}")  # fmt: skip
     if "GPU" in short:
         fixes.append(f"lower runners.num_learners {r.num_learners} (a GPU each with device {config.device!r}) or "
                      f"train on device 'cpu'")  # fmt: skip
