@@ -434,3 +434,35 @@ def test_physics_warnings_count_until_reset_and_never_reset_the_scene():
     assert sim.time_s == start[1] and np.isfinite(sim.magbots[0].gripper_pose()).all()
     sim.step(2)
     assert sim.time_s == pytest.approx(start[1] + 2 * sim.control_period_s)  # it goes on from there
+
+
+@pytest.mark.parametrize("env_id", ["envs:MagBot/Reach-v0", "envs:MagBot/PickPlace-v0"])
+def test_a_period_run_in_parts_gives_what_one_call_gives(env_id):
+    """The native vector env runs some periods in parts (``run_period(start, stop)``), possibly in two threads:
+    every split gives, to the bit, the state, warm start, recorded states, sensors and warnings of one call; also
+    where the physics halts at a warning (a NaN warm start here), after which the rest holds the halted state."""
+    import copy
+
+    env = gymnasium.make(env_id).unwrapped
+    env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    splits = [(10, 20, 30), (1,), (1, 39), (7, 13, 33)]
+    for t in range(12):
+        report = env._command(rng.uniform(-1, 1, env.action_space.shape))
+        env.sim.begin_period()
+        if t in (5, 9):
+            env.sim.data.qacc_warmstart[:] = np.nan
+        parts = copy.deepcopy(env.sim)
+        env.sim.run_period()
+        edges = [0, *splits[t % len(splits)], parts.steps_per_period]
+        for start, stop in zip(edges, edges[1:]):
+            parts.run_period(start, stop)
+        for name in ("qpos", "qvel", "qacc", "qacc_warmstart", "time", "sensordata"):
+            np.testing.assert_array_equal(getattr(parts.data, name), getattr(env.sim.data, name), err_msg=name)
+        np.testing.assert_array_equal(parts._states, env.sim._states)
+        np.testing.assert_array_equal(parts._sensors, env.sim._sensors)
+        env._outcome(report, env.sim.finish_period())
+        parts.finish_period()
+        assert parts.warnings() == env.sim.warnings()
+    assert {"mjWARN_BADQACC", "non_finite_state"} <= set(env.sim.warnings())  # the halting path ran
+    env.close()

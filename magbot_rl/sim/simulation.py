@@ -633,20 +633,28 @@ class Simulation:
         self._collect_warnings()  # from calls between periods (mj_forward): the rollout clears data.warning
         mujoco.mj_getState(self.model, self.data, self._state, _STATE_SPEC)
 
-    def run_period(self) -> None:
-        """Run the period's physics steps in MuJoCo's C code (``mujoco.rollout``, which releases the GIL: other
-        simulations' periods may run in other threads meanwhile). Only after :meth:`begin_period`."""
+    def run_period(self, start: int = 0, stop: int | None = None) -> None:
+        """Run physics steps ``start`` to ``stop`` (default: the rest) of the period in MuJoCo's C code
+        (``mujoco.rollout``, which releases the GIL: other simulations' periods may run in other threads meanwhile).
+        Only after :meth:`begin_period`, and in order: the parts of a period, however it is split, give exactly
+        what one call gives (each part starts from the state the last one recorded, with its warm start; after a
+        warning, where the rollout halts, the rest of the period holds the state it halted at)."""
+        stop = self.steps_per_period if stop is None else stop
+        if start and self._warning_numbers.any():  # an earlier part halted: what one call fills the rest with
+            self._states[0, start:stop] = self._states[0, start - 1]
+            self._sensors[0, start:stop] = self._sensors[0, start - 1]
+            return
         self._rollout.rollout(
             [self.model],
             [self.data],
-            self._state[None],
-            self._ctrl,
+            self._states[:, start - 1] if start else self._state[None],
+            self._ctrl[:, start:stop],
             control_spec=int(mujoco.mjtState.mjSTATE_CTRL),
             skip_checks=True,
-            nstep=self.steps_per_period,
+            nstep=stop - start,
             initial_warmstart=self.data.qacc_warmstart[None],
-            state=self._states,
-            sensordata=self._sensors,
+            state=self._states[:, start:stop],
+            sensordata=self._sensors[:, start:stop],
         )
 
     def finish_period(self) -> Collisions:
