@@ -69,7 +69,7 @@ class ChannelKind(enum.IntEnum):
     MAGBOT = 1  # linkage coordinates of one MagBot -> its three movers through the IK (and its platform height)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _map_point(kind: int, q: np.ndarray, constants: np.ndarray, out: np.ndarray) -> None:
     """Mover set-points ``out`` (M, 3) of one channel at coordinates ``q``.
 
@@ -84,7 +84,7 @@ def _map_point(kind: int, q: np.ndarray, constants: np.ndarray, out: np.ndarray)
             out[3, 0], out[3, 1], out[3, 2] = 0.0, constants[1] + constants[2] * math.cos(q[2]), 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _local_map(kind, q, v, constants, jacobian, work):
     """Central-difference Jacobian ``jacobian`` (M, 3, D) at ``q`` and the bend along ``v``: the largest planar
     second derivative of a mover (m per unit^2)."""
@@ -123,7 +123,7 @@ def _local_map(kind, q, v, constants, jacobian, work):
     return bend
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _largest_rates(jacobian, direction):
     """Largest planar (m) and yaw (rad) mover change for a channel change ``direction``."""
     planar, yaw = 0.0, 0.0
@@ -137,7 +137,7 @@ def _largest_rates(jacobian, direction):
     return planar, yaw
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _integrate(kind, q, v, v_next, constants, period_s, lower, upper, q_sub, movers):
     """Set-points at the end of every step under constant acceleration, kept within the bounds, and their
     movers (start included)."""
@@ -152,7 +152,7 @@ def _integrate(kind, q, v, v_next, constants, period_s, lower, upper, q_sub, mov
         _map_point(kind, q_sub[step], constants, movers[step + 1])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _plan_kernel(kind, q, v, target, constants, limits, period_s, lower, upper, jacobians, bends,
                  q_sub, v_next, movers, target_velocity):  # fmt: skip
     """Compiled body of :func:`plan_period`; updates ``jacobians`` and ``bends`` to the end of the period.

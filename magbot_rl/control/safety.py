@@ -23,7 +23,7 @@ from magbot_rl.model.layout import clear_of_boxes, footprint_clear, square_pair_
 CORNER_STEP_M = 0.0005  # largest move of a footprint corner between two checked points of a command's path
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _movers_clear(movers, half, extent, holes, obstacles, own_overlap) -> bool:
     """Footprints ``movers`` (M, 3) on the tiles (``extent[0] < 0``: no tile check), clear of the static
     ``obstacles`` (B, 4) and, with ``own_overlap``, not overlapping each other."""
@@ -45,7 +45,7 @@ def _movers_clear(movers, half, extent, holes, obstacles, own_overlap) -> bool:
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _pads_lowest(q, constants, z_m, pad) -> float:
     """Height (m) of the pads' lowest point at linkage coordinates ``q``."""
     c3, k3, n = constants[1], constants[2], constants[6]
@@ -53,13 +53,13 @@ def _pads_lowest(q, constants, z_m, pad) -> float:
     return pads_lowest_z(z, q[3], q[4], q[6], pad)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _pads_clear(q, constants, z_m, pad, clearance) -> bool:
     """Finger pads at least ``clearance`` above the tiles at linkage coordinates ``q``."""
     return _pads_lowest(q, constants, z_m, pad) >= clearance - 1e-12
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def segment_fraction(kind, start, end, constants, z_m, pad, clearance, half, extent, holes, obstacles, corner_step_m):
     """Largest t in [0, 1] such that every checked point of ``start + s (end - start)``, s <= t, is safe.
 
@@ -76,7 +76,7 @@ def segment_fraction(kind, start, end, constants, z_m, pad, clearance, half, ext
     return _scan(*arguments, corner_step_m, False)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _scan(kind, start, end, constants, z_m, pad, clearance, half, extent, holes, obstacles, corner_step_m, grown):
     """The scan of :func:`segment_fraction`; ``grown``: each footprint grown by the step that led to it and the
     pads kept higher by how far they fell on it, so that the whole way between points is covered."""
@@ -126,7 +126,7 @@ def _scan(kind, start, end, constants, z_m, pad, clearance, half, extent, holes,
     return 1.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def first_unsafe_step(kind, q_sub, movers, constants, z_m, pad, clearance, half, extent, holes, obstacles) -> int:
     """Index of the first planned step that is not safe, -1 if all are: channel set-points ``q_sub`` (S, D) and
     their movers ``movers`` (S, M, 3); for a MagBot (``kind`` 1) its movers apart and its pads clear."""
@@ -138,7 +138,7 @@ def first_unsafe_step(kind, q_sub, movers, constants, z_m, pad, clearance, half,
     return -1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _stop_kernel(kind, q, v, constants, limits, period_s, lower, upper, jacobians, bends, n_samples, grown,
                  max_periods, z_m, pad, clearance, half, extent, holes, obstacles) -> bool:  # fmt: skip
     """Brake to a halt at ``q``, period by period as the planner does, checking ``n_samples`` points a period.

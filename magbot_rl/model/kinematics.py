@@ -143,7 +143,7 @@ def ik_constants(geometry: MagBotGeometry = GEOMETRY) -> np.ndarray:
     return constants  # shared: never write to it
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def ik_linkage_point(q: np.ndarray, constants: np.ndarray, out: np.ndarray) -> None:
     """Mover set-points ``out`` (3, 3) of linkage coordinates ``q`` (7,): (x, y, theta, alpha, beta, gamma, f).
 
@@ -167,14 +167,14 @@ def ik_linkage_point(q: np.ndarray, constants: np.ndarray, out: np.ndarray) -> N
     out[2, 0], out[2, 1], out[2, 2] = x_p + d3 * sin, y_p - d3 * cos, s3 * f + alpha + gamma
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def linkage_angle(z_p: float, sign: float, constants: np.ndarray) -> float:
     """theta (rad) of platform height ``z_p`` (m) in the mode of ``sign`` (-1 single-track); clipped at the top."""
     c3, k3 = constants[1], constants[2]
     return sign * math.acos(min(max((z_p - c3) / k3, -1.0), 1.0))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _ik_kernel(coords, constants, out):
     for i in range(coords.shape[0]):
         ik_linkage_point(coords[i], constants, out[i])
@@ -300,7 +300,7 @@ def forward_kinematics(
     return pose, single_track
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _fk_kernel(movers, gamma_ref, z_m, constants, limits, pose, single_track, valid):
     """Forward kinematics of ``(N, 3, 3)`` mover commands into ``pose`` (N, 7), ``single_track`` and ``valid``
     (N,) (False: a mover 1-2 distance the linkage cannot take)."""
@@ -353,7 +353,7 @@ _HEIGHT, _ALPHA, _OPENING, _TOO_LOW, _OVERLAP, _OFF_TILES = (
 )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def pads_lowest_z(z: float, alpha: float, beta: float, f: float, pad: np.ndarray) -> float:
     """Height (m) of the lowest corner of the two finger pads for gripper height ``z``, ``alpha``, ``beta`` and
     opening ``f``; ``pad`` = (thickness, half width, half length). The pads span +-(f/2 .. f/2 + thickness)
@@ -427,7 +427,7 @@ def _workspace_constants(g: MagBotGeometry) -> np.ndarray:
     )  # fmt: skip
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _pose_flags(pose, sign, z_m, constants, limits, half, extent, holes, q, movers) -> int:
     """:class:`Limit` flags of one pose ``(7,)``; ``q`` (7,) and ``movers`` (3, 3) are scratch space."""
     zp_min, zp_max, height_tol, alpha_min, alpha_max, f_max, tol, clearance = limits[:8]
@@ -459,7 +459,7 @@ def _pose_flags(pose, sign, z_m, constants, limits, half, extent, holes, q, move
     return flags
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _workspace_kernel(poses, signs, z_m, constants, limits, half, extent, holes, out):
     q, movers = np.empty(7), np.empty((3, 3))
     for i in range(poses.shape[0]):

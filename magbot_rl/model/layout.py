@@ -95,7 +95,7 @@ class TileLayout:
         return out.reshape(poses.shape[:-1])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def clear_of_boxes(x, y, yaw, half, boxes) -> bool:
     """Whether a square footprint (centre x, y, yaw, half edge ``half``) overlaps none of the axis-aligned
     rectangles ``boxes`` (B, 4) of centre x, y and half sizes (static obstacles standing on the tiles);
@@ -117,7 +117,7 @@ def clear_of_boxes(x, y, yaw, half, boxes) -> bool:
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def footprint_clear(x, y, yaw, half, size_x, size_y, holes) -> bool:
     """Whether one square footprint (centre x, y, yaw, half edge ``half``) lies wholly on the tiles of a grid of
     extent size_x, size_y with holes ``holes`` (H, 4) (centre, half sizes, as :func:`clear_of_boxes` takes them);
@@ -129,13 +129,13 @@ def footprint_clear(x, y, yaw, half, size_x, size_y, holes) -> bool:
     return clear_of_boxes(x, y, yaw, half, holes)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _footprints_kernel(poses, half, size_x, size_y, holes, out):
     for i in range(poses.shape[0]):
         out[i] = footprint_clear(poses[i, 0], poses[i, 1], poses[i, 2], half, size_x, size_y, holes)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def square_pair_overlaps(dx, dy, yaw_a, yaw_b, half) -> bool:
     """Separating-axis test of two squares of half edge ``half``, the second offset by (dx, dy); compiled."""
     relative = yaw_b - yaw_a
@@ -147,7 +147,7 @@ def square_pair_overlaps(dx, dy, yaw_a, yaw_b, half) -> bool:
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _overlap_kernel(dx, dy, yaw_a, yaw_b, half, out):
     for i in range(dx.shape[0]):
         out[i] = square_pair_overlaps(dx[i], dy[i], yaw_a[i], yaw_b[i], half)
