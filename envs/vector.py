@@ -31,6 +31,7 @@ from magbot_rl.control.action_maps import validated_action
 from magbot_rl.tasks import TASKS
 
 Step = tuple  # (observation, reward, terminated, truncated, info) of one env
+PART_STEPS = 20  # physics steps the calling thread runs between looks at the other envs (half a period)
 
 
 def default_threads(num_envs: int) -> int:
@@ -84,10 +85,116 @@ def batched_infos(infos: Sequence[dict | None], num_envs: int) -> dict:
     return batched
 
 
-def _run_taken(sim, taken: threading.Event) -> None:
-    """``sim``'s period in a worker, which first sets ``taken``."""
-    taken.set()
-    sim.run_period()
+def _layout(info: dict) -> tuple:
+    """The keys of ``info`` in order with how :func:`batched_infos` batches each, when every env's info is like
+    this one: ``(key, "nested", layout)``, ``(key, "object", None)`` or ``(key, "array", (type, shape, dtype))``."""
+    layout = []
+    for key, value in info.items():
+        if isinstance(value, dict) and key != "final_obs":
+            layout.append((key, "nested", _layout(value)))
+        elif key == "final_obs" or not (type(value) in (int, float, bool) or isinstance(value, np.number | np.ndarray)):
+            layout.append((key, "object", None))
+        elif isinstance(value, np.ndarray):
+            layout.append((key, "array", (np.ndarray, value.shape, value.dtype)))
+        else:
+            layout.append((key, "array", (type(value), (), type(value))))
+    return tuple(layout)
+
+
+def _allocate(layout: tuple, num_envs: int) -> list:
+    """Empty arrays for ``num_envs`` infos of ``layout`` (lists of them for nested dicts)."""
+    arrays = []
+    for _, kind, extra in layout:
+        if kind == "nested":
+            arrays.append(_allocate(extra, num_envs))
+        elif kind == "object":
+            arrays.append(np.full(num_envs, None, dtype=object))
+        else:
+            arrays.append(np.zeros((num_envs, *extra[1]), dtype=extra[2]))
+    return arrays
+
+
+def _copied(arrays: list) -> list:
+    return [_copied(a) if isinstance(a, list) else a.copy() for a in arrays]
+
+
+def _fill(layout: tuple, info: dict, i: int, arrays: list) -> bool:
+    """Put env ``i``'s ``info`` into ``arrays``; False (arrays partly filled) where it is not of ``layout``: other
+    keys, order or value types, or for env 0 (whose values decide the kinds) another kind."""
+    if len(info) != len(layout):
+        return False
+    for (key, kind, extra), (name, value), array in zip(layout, info.items(), arrays):
+        if name != key:
+            return False
+        if kind == "nested":
+            if type(value) is not dict or not _fill(extra, value, i, array):
+                return False
+        elif kind == "object":
+            if isinstance(value, dict) and key != "final_obs":
+                return False
+            if i == 0 and key != "final_obs" and _layout({key: value})[0][1] != "object":
+                return False
+            array[i] = value
+        else:
+            kind_type, shape, dtype = extra
+            if type(value) is not kind_type:
+                return False
+            if kind_type is np.ndarray and (value.shape, value.dtype) != (shape, dtype):
+                return False
+            array[i] = value
+    return True
+
+
+def _assemble(layout: tuple, arrays: list, present: np.ndarray) -> dict:
+    """The batched infos of ``arrays``, every env holding every key (``present``: all True)."""
+    batched: dict = {}
+    for (key, kind, extra), array in zip(layout, arrays):
+        batched[key] = _assemble(extra, array, present) if kind == "nested" else array
+        batched[f"_{key}"] = present.copy()
+    return batched
+
+
+class InfoBatcher:
+    """One step's infos batched env by env as they come, to what :func:`batched_infos` gives for them all: on the
+    layout (keys, kinds, types) of the last step's infos, each env's info fills preallocated arrays as soon as it
+    is read, so that little is left to do once the last env's is. Where an info is off the layout (other keys or
+    types, as in a step where an env resets), the step falls back to :func:`batched_infos`."""
+
+    def __init__(self, num_envs: int) -> None:
+        self.num_envs = num_envs
+        self._layout: tuple | None = None
+        self._blank: list = []  # empty arrays of the layout, copied for each step
+        self._present = np.ones(num_envs, dtype=np.bool_)
+        self.begin()
+
+    def begin(self) -> None:
+        """Start a step."""
+        self._infos: list[dict | None] = [None] * self.num_envs
+        self._arrays = None if self._layout is None else _copied(self._blank)
+        self._added = 0
+
+    def add(self, i: int, info: dict | None) -> None:
+        """Env ``i``'s info of this step."""
+        self._infos[i] = info
+        self._added += 1
+        if self._arrays is not None and not (info and _fill(self._layout, info, i, self._arrays)):
+            self._arrays = None
+
+    def result(self) -> dict:
+        """The step's infos batched (every env added)."""
+        if self._arrays is not None and self._added == self.num_envs:
+            return _assemble(self._layout, self._arrays, self._present)
+        first = self._infos[0]
+        self._layout = _layout(first) if first else None  # the next steps' fast path, where the envs' infos match
+        self._blank = _allocate(self._layout, self.num_envs) if first else []
+        return batched_infos(self._infos, self.num_envs)
+
+
+def _run_taken(sim, start: int, taken: threading.Event | None) -> None:
+    """``sim``'s period from physics step ``start`` in a worker, which first sets ``taken``."""
+    if taken is not None:
+        taken.set()
+    sim.run_period(start)
 
 
 class MagBotVectorEnv(gym.vector.VectorEnv):
@@ -136,6 +243,7 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         self._ended = np.zeros(self.num_envs, dtype=bool)  # ended in the last step and not reset since
         self._started = np.zeros(self.num_envs, dtype=bool)  # reset at least once
         self._observations = create_empty_array(self.single_observation_space, self.num_envs, fn=np.zeros)
+        self._info_batcher = InfoBatcher(self.num_envs)
 
     # ------------------------------------------------------------------ reset
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict | None = None):
@@ -178,16 +286,18 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
     def step(self, actions):
         """One control period of every env; autoreset as ``autoreset_mode`` says. Returns batched
         ``observations, rewards (N,) float64, terminations (N,), truncations (N,), infos``."""
-        steps = self.step_each(actions)
+        self._info_batcher.begin()
+        steps = self.step_each(actions, self._info_batcher)
         observations = self._batch([s[0] for s in steps])
         rewards = np.array([s[1] for s in steps], dtype=np.float64)
         terminations = np.array([s[2] for s in steps], dtype=np.bool_)
         truncations = np.array([s[3] for s in steps], dtype=np.bool_)
-        return observations, rewards, terminations, truncations, batched_infos([s[4] for s in steps], self.num_envs)
+        return observations, rewards, terminations, truncations, self._info_batcher.result()
 
-    def step_each(self, actions) -> list[Step]:
+    def step_each(self, actions, infos: InfoBatcher | None = None) -> list[Step]:
         """What :meth:`step` returns, per env: ``(observation, reward, terminated, truncated, info)``. Where an
-        env ends, SAME_STEP mode resets it and puts ``final_obs`` and ``final_info`` in its info.
+        env ends, SAME_STEP mode resets it and puts ``final_obs`` and ``final_info`` in its info. ``infos``: where
+        each env's info goes as soon as it is read.
 
         The calling thread does all the Python (commands and plans, then outcomes) and physics only where it has
         no Python to do: it reads any env whose period has run before it runs a period no worker has started
@@ -207,42 +317,62 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 "(reset(options={'reset_mask': ...})) before the next step"
             )
         reports, running, results = {}, {}, {}
+        part = None  # [env, next physics step] of the period this thread runs in parts
         try:
             for k, i in enumerate(np.flatnonzero(~resetting)):  # each env's commands, then its physics in the pool
                 env = self.envs[i]
                 reports[i] = env._command(actions[i])
                 env.sim.begin_period()
-                idle = self._pool is not None and k < self.num_threads  # a worker idle since the last step
-                taken = threading.Event() if idle else None
-                running[i] = self._run(env.sim, inline=False, taken=taken)
-                # Until the worker has it: otherwise it waits for the GIL until this thread blocks. Where no worker
-                # takes it (a pool without live threads, as in a forked process), this thread runs it.
-                while taken is not None and not taken.wait(0.005) and not running[i].done():
-                    if running[i].cancel():
-                        running[i] = self._run(env.sim, inline=True)
+                running[i] = self._submit(env.sim, 0, idle=k < self.num_threads)  # idle since the last step
             queued = list(running)  # periods a worker may not have started yet
-            while len(results) < self.num_envs:
-                ready = [
-                    i for i in range(self.num_envs) if i not in results and (i not in running or running[i].done())
-                ]
-                for i in ready:
-                    results[i] = self._finish(i, reports.get(i), running.get(i))
+            unread = list(range(self.num_envs))  # envs whose outcome is not read yet
+            while unread:
+                ready = [i for i in unread if i not in running or running[i].done()]
                 if ready:
+                    unread = [i for i in unread if i not in ready]
+                    if part is not None and self._worker_free(running, part[0]):  # the rest to the free worker
+                        j, start = part
+                        running[j], part = self._submit(self.envs[j].sim, start, idle=True), None
+                    for i in ready:
+                        results[i] = self._finish(i, reports.get(i), running.get(i))
+                        if infos is not None:
+                            infos.add(i, results[i][4])
                     continue
-                while queued:
-                    j = queued.pop()
-                    if running[j].cancel():  # no worker has taken it: run it here rather than wait idle
-                        running[j] = self._run(self.envs[j].sim, inline=True)
-                        break
-                else:
-                    wait([f for i, f in running.items() if i not in results], return_when=FIRST_COMPLETED)
+                if part is None:
+                    part = self._take_queued(queued, running)
+                    if part is None:
+                        wait([f for i, f in running.items() if i not in results], return_when=FIRST_COMPLETED)
+                        continue
+                j, start = part
+                sim = self.envs[j].sim
+                part[1] = min(start + PART_STEPS, sim.steps_per_period)
+                sim.run_period(start, part[1])
+                if part[1] == sim.steps_per_period:
+                    running[j].set_result(None)
+                    part = None
             return [results[i] for i in range(self.num_envs)]
         except BaseException:
-            wait(running.values())  # never leave a period running
+            wait([f for i, f in running.items() if part is None or i != part[0]])  # never leave a period running
             for i in running:  # envs whose period ran but was not read: only a reset makes them whole again
                 if i not in results:
                     self._started[i] = False
             raise
+
+    def _take_queued(self, queued: list, running: dict) -> list | None:
+        """``[env, 0]`` of the last queued period no worker has started, taken back from the pool to run here (in
+        parts; its future is done once it has run to its end), None where there is none."""
+        while queued:
+            j = queued.pop()
+            if running[j].cancel():
+                running[j] = Future()
+                return [j, 0]
+        return None
+
+    def _worker_free(self, running: dict, own: int) -> bool:
+        """Whether a pool worker has nothing to do (or is about to): fewer periods in the pool, queued or
+        running, than workers (``own``: the env whose period this thread runs)."""
+        busy = sum(1 for i, f in running.items() if i != own and not f.done())
+        return self._pool is not None and busy < self.num_threads
 
     def _finish(self, i: int, report, running: Future | None) -> Step:
         """Env ``i``'s step once its period has run (``running`` None: it resets instead, NEXT_STEP)."""
@@ -262,17 +392,24 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
             self._ended[i] = terminated or truncated
         return observation, reward, terminated, truncated, info
 
-    def _run(self, sim, inline: bool, taken: threading.Event | None = None) -> Future:
-        """``sim``'s period, in the pool or (``inline``, or without a pool) here and now; the worker that takes
-        it sets ``taken`` first.
-
-        Why the calling thread waits on ``taken`` for a worker idle at the step's start: in Python it releases the
-        GIL only for moments (in MuJoCo's calls) and takes it straight back, so the worker would get the GIL only
-        when the calling thread blocks, after planning every env (about a millisecond at N = 8)."""
-        if self._pool is not None and not inline:
-            return self._pool.submit(sim.run_period) if taken is None else self._pool.submit(_run_taken, sim, taken)
+    def _submit(self, sim, start: int, idle: bool) -> Future:
+        """``sim``'s period from physics step ``start`` in the pool (without one, here and now). With ``idle`` (a
+        worker has nothing to do), wait until a worker has taken it: in Python this thread releases the GIL only
+        for moments and takes it straight back, so the worker would get the GIL only when this thread blocks, after
+        planning every env (about a millisecond at N = 8). Where no worker takes it (a pool without live threads,
+        as in a forked process), run it here."""
+        if self._pool is not None:
+            taken = threading.Event() if idle else None
+            future = self._pool.submit(_run_taken, sim, start, taken)
+            if taken is None:
+                return future
+            while not taken.wait(0.005) and not future.done():
+                if future.cancel():
+                    break
+            else:
+                return future
         done: Future = Future()
-        sim.run_period()
+        sim.run_period(start)
         done.set_result(None)
         return done
 

@@ -36,7 +36,8 @@ def assert_same(a, b, path="") -> None:
     else:
         assert type(a) is type(b), f"{path}: {type(a)} != {type(b)}"
         x, y = np.asarray(a), np.asarray(b)
-        assert x.dtype == y.dtype and np.array_equal(x, y), f"{path}: {a!r} != {b!r}"
+        equal = np.array_equal(x, y, equal_nan=x.dtype.kind in "fc")  # None in a float array is NaN
+        assert x.dtype == y.dtype and equal, f"{path}: {a!r} != {b!r}"
 
 
 def actions(space: gym.Space, steps: int, seed: int = 0) -> np.ndarray:
@@ -70,6 +71,61 @@ def test_any_thread_count_gives_the_same_steps(threads):
     assert_same(reference.reset(seed=3), other.reset(seed=3))
     for action in actions(reference.action_space, 15):
         assert_same(reference.step(action), other.step(action))
+
+
+@pytest.mark.parametrize("free", [True, False])
+def test_periods_run_in_parts_and_handed_between_threads_step_as_sync_does(monkeypatch, free):
+    """The calling thread runs the periods it takes back from the pool in parts (7 physics steps here) and hands
+    the rest of one to a free worker: with every rest handed on (free) or none, the steps are Sync's to the bit,
+    episode ends included."""
+    monkeypatch.setattr(envs.vector, "PART_STEPS", 7)
+    monkeypatch.setattr(MagBotVectorEnv, "_worker_free", lambda self, running, own: free)
+    starts, submit = [], MagBotVectorEnv._submit
+    monkeypatch.setattr(MagBotVectorEnv, "_submit", lambda self, sim, start, idle: starts.append(start)
+                        or submit(self, sim, start, idle))  # fmt: skip
+    sync = gym.make_vec("MagBot/PickPlace-v0", 4, vectorization_mode="sync", max_episode_steps=TIME_LIMIT)
+    native = gym.make_vec("MagBot/PickPlace-v0", 4, num_threads=1, max_episode_steps=TIME_LIMIT)
+    assert_same(sync.reset(seed=5), native.reset(seed=5))
+    for action in actions(sync.action_space, 2 * TIME_LIMIT + 3):
+        assert_same(sync.step(action), native.step(action))
+    assert any(start > 0 for start in starts) == free  # rests were handed on (from 7 or 14 steps in), or none
+    sync.close()
+    native.close()
+
+
+def test_a_step_that_raises_while_this_thread_runs_a_period_in_parts_waits_for_the_workers(monkeypatch):
+    """An outcome that raises while the calling thread is half way through a period: the step raises (once the
+    worker's periods have run to their end: none is left running) and the envs not read must be reset."""
+    import threading
+    import time
+
+    monkeypatch.setattr(envs.vector, "PART_STEPS", 5)
+    native = MagBotVectorEnv(3, "MagBot/Reach-v0", num_threads=1)
+    native.reset(seed=0)
+    sims = [env.sim for env in native.envs]
+    runs, parts = [sim.run_period for sim in sims], []
+    sims[0].run_period = lambda *args: time.sleep(0.03) or runs[0](*args)  # the worker's first period
+    sims[2].run_period = lambda *args: parts.append(args) or time.sleep(0.02) or runs[2](*args)  # taken back here
+    ran = []
+    sims[1].run_period = lambda *args: time.sleep(0.03) or runs[1](*args) or ran.append(args)  # in the worker next
+    native.envs[0]._outcome = lambda *args: (_ for _ in ()).throw(KeyError("a bug in a task"))
+    raised = []
+    stepping = threading.Thread(target=lambda: _raised(native, raised), daemon=True)
+    stepping.start()
+    stepping.join(timeout=30)
+    assert not stepping.is_alive(), "the step hangs"
+    assert isinstance(raised[0], KeyError)
+    assert parts[:2] == [(0, 5), (5, 10)] and len(parts) < 8  # env 2's period was running here, in parts
+    assert ran == [(0,)]  # the step raised only after env 1's period had run in the worker (not read)
+    assert not native._started.any()
+    native.close()
+
+
+def _raised(vector, raised: list) -> None:
+    try:
+        vector.step(np.zeros(vector.action_space.shape, np.float32))
+    except Exception as error:  # noqa: BLE001  (the test inspects it)
+        raised.append(error)
 
 
 def test_reset_mask_and_disabled_autoreset():
@@ -257,14 +313,63 @@ def test_infos_are_batched_as_gymnasiums_add_info_batches_them():
         batched_infos([{"a": {"b": 1}}, {"a": 3}], 2)  # Gymnasium would store the 3 inside the nested dict
 
 
+def test_infos_batched_env_by_env_as_they_come_are_what_batched_infos_gives(monkeypatch):
+    """InfoBatcher fills arrays env by env on the last step's layout, in any order of the envs: a step of infos on
+    the layout takes that path (batched_infos is not called), and every way off it (types of another env or of env
+    0, a key more, less or moved, a nested change, an array's shape, a final_obs, an env with no info) gives what
+    batched_infos gives for the step."""
+    from envs.vector import InfoBatcher
+
+    def info(**changes):
+        base = {"r": 1.5, "n": 2, "ok": True, "f32": np.float32(0.5), "why": None, "v": np.arange(3.0),
+                "nested": {"k": 1, "deep": {"x": 0.5}}, "empty": {}}  # fmt: skip
+        return {**base, **changes}
+
+    steps = [
+        [info(), info(r=2.5), info(why="success")],  # the layout (fallback: there is none yet), then on it
+        [info(why="success"), info(n=3), info(v=np.ones(3))],
+        [info(), info(n=3.5), info()],  # a float where env 0 has an int: the int array casts it
+        [info(why=1.0), info(), info()],  # env 0's value decides: a float array, None in it is refused below
+        [info(), info(ok=np.bool_(False)), info()],
+        [info(), {k: v for k, v in info().items() if k != "r"}, info()],  # a key less
+        [info(), {"v": None, **info()}, info()],  # a key moved to the front
+        [info(), info(extra=7), info()],
+        [info(), info(nested={"k": 2, "deep": {}}), info()],
+        [info(), info(nested=3), info()],  # a dict in some envs and not in others: ValueError
+        [info(), info(v=np.arange(4.0)), info()],
+        [info(final_obs=np.ones(2)), info(), info(final_obs={"a": np.zeros(1)})],
+        [info(), None, info()],
+        [info(), info(), info()],
+    ]
+    batcher, fallbacks = InfoBatcher(3), []
+    monkeypatch.setattr(envs.vector, "batched_infos", lambda *args: fallbacks.append(1) or batched_infos(*args))
+    for k, infos in enumerate(steps):
+        batcher.begin()
+        for i in (2, 0, 1) if k % 2 else (0, 1, 2):
+            batcher.add(i, infos[i])
+        try:
+            expected = batched_infos(infos, 3)
+        except (TypeError, ValueError) as error:
+            with pytest.raises(type(error)):
+                batcher.result()
+            batcher._layout = None  # as a new vector env would start
+            continue
+        calls = len(fallbacks)
+        got = batcher.result()
+        assert_same(expected, got)
+        assert list(expected) == list(got)
+        on_layout = k in (1, 13)  # the steps whose infos are all of the last step's layout
+        assert (len(fallbacks) == calls) == on_layout, f"step {k}"
+
+
 def test_an_idle_worker_has_taken_the_first_period_before_the_next_env_plans():
     """The calling thread hands a step's first period to the idle worker and waits until the worker has it: without
     that, the worker would wait for the GIL until the calling thread blocks, after planning every env."""
     vector = MagBotVectorEnv(3, "MagBot/Reach-v0", num_threads=1)
     vector.reset(seed=0)
     futures, taken = [], []
-    run, command = vector._run, vector.envs[1]._command
-    vector._run = lambda *args, **kwargs: futures.append(run(*args, **kwargs)) or futures[-1]
+    submit, command = vector._submit, vector.envs[1]._command
+    vector._submit = lambda *args, **kwargs: futures.append(submit(*args, **kwargs)) or futures[-1]
 
     def command_of_env_1(action):
         taken.append(futures[0].running() or futures[0].done())  # env 0's period, in a worker by now
