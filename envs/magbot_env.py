@@ -193,10 +193,10 @@ class MagBotEnv(gym.Env):
         return self._outcome(report, self.sim.step())
 
     # step() in two halves around the physics, which the native vector env (envs/vector.py) runs batched.
-    def _command(self, action) -> CommandReport:
+    def _command(self, action, checked: bool = False) -> CommandReport:
         """Apply ``action`` and the task's own moves before the period; ``ValueError`` for NaN, inf or a wrong
-        shape only."""
-        report = self.action_map.apply(self.magbot, action)
+        shape only (``checked``: ``action`` is what ``validated_action`` returns already)."""
+        report = self.action_map.apply(self.magbot, action, checked)
         self.task.before_step(self.sim, self._steps)
         return report
 

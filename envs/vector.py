@@ -15,7 +15,6 @@ batched infos included (tests/test_vector.py checks this step by step).
 
 from __future__ import annotations
 
-import copy
 import os
 import threading
 from collections.abc import Sequence
@@ -203,7 +202,8 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
     ``max_episode_steps``: the time limit (``gymnasium.make_vec`` passes the id's); ``num_threads``: physics
     threads beside the calling thread, which runs physics too (default :func:`default_threads`; 0: the calling
     thread alone);
-    ``autoreset_mode`` and ``copy`` as :class:`~gymnasium.vector.SyncVectorEnv`'s.
+    ``autoreset_mode`` as :class:`~gymnasium.vector.SyncVectorEnv`'s; ``copy`` accepted as its, though every step's
+    observations come in a new batch either way (no later step writes to it).
     """
 
     def __init__(
@@ -242,7 +242,8 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         self._elapsed = np.zeros(self.num_envs, dtype=np.int64)  # steps since each env's reset (the time limit)
         self._ended = np.zeros(self.num_envs, dtype=bool)  # ended in the last step and not reset since
         self._started = np.zeros(self.num_envs, dtype=bool)  # reset at least once
-        self._observations = create_empty_array(self.single_observation_space, self.num_envs, fn=np.zeros)
+        blank = create_empty_array(self.single_observation_space, self.num_envs, fn=np.zeros)
+        self._observations = list(gym.vector.utils.iterate(self.observation_space, blank))  # each env's last
         self._info_batcher = InfoBatcher(self.num_envs)
 
     # ------------------------------------------------------------------ reset
@@ -261,7 +262,7 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
             if not mask.any():
                 raise ValueError("options['reset_mask'] must be True for at least one env")
         infos: list[dict | None] = [None] * self.num_envs
-        observations = list(gym.vector.utils.iterate(self.observation_space, self._observations))  # others keep theirs
+        observations = list(self._observations)  # the envs not reset keep theirs
         for i in np.flatnonzero(mask):
             observations[i], infos[i] = self._reset_env(i, seeds[i], options)
         return self._batch(observations), batched_infos(infos, self.num_envs)
@@ -321,7 +322,7 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         try:
             for k, i in enumerate(np.flatnonzero(~resetting)):  # each env's commands, then its physics in the pool
                 env = self.envs[i]
-                reports[i] = env._command(actions[i])
+                reports[i] = env._command(actions[i], checked=True)
                 env.sim.begin_period()
                 running[i] = self._submit(env.sim, 0, idle=k < self.num_threads)  # idle since the last step
             queued = list(running)  # periods a worker may not have started yet
@@ -414,27 +415,27 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         return done
 
     def _checked_actions(self, actions, acting: np.ndarray) -> np.ndarray:
-        """One action per env ``(N, A)``, those of the ``acting`` envs (the others reset and ignore theirs, as in
-        SyncVectorEnv) each checked as the env checks it, before any env moves."""
+        """One action per env ``(N, A)`` float64 clipped into the action space, those of the ``acting`` envs (the
+        others reset and ignore theirs, as in SyncVectorEnv) each checked as the env checks it, before any env
+        moves: what the env's own check would return for each."""
         batch = np.asarray(actions, dtype=float)
         if batch.ndim == 0 or len(batch) != self.num_envs:
             raise ValueError(f"actions must hold one action per env ({self.num_envs}), got {np.shape(actions)}")
-        if batch.shape[1:] == self.single_action_space.shape and np.isfinite(batch[acting]).all():
-            return batch
+        space = self.single_action_space
+        if batch.shape[1:] == space.shape and np.isfinite(batch[acting]).all():
+            return np.clip(batch, space.low, space.high)
         for i in np.flatnonzero(acting):  # the first bad one, in the env's own words
             try:
-                validated_action(batch[i], self.single_action_space)
+                validated_action(batch[i], space)
             except ValueError as error:
                 raise ValueError(f"env {i}: {error}") from None
-        return batch
+        return np.clip(batch, space.low, space.high)
 
     def _batch(self, observations: list):
-        self._observations = concatenate(
-            self.single_observation_space,
-            observations,
-            create_empty_array(self.single_observation_space, self.num_envs, fn=np.zeros),
-        )
-        return copy.deepcopy(self._observations) if self.copy else self._observations
+        """The envs' observations in a new batch (a copy whatever ``copy`` says: it is never written again)."""
+        self._observations = observations  # each env's own, which no later step writes to
+        space = self.single_observation_space
+        return concatenate(space, observations, create_empty_array(space, self.num_envs, fn=np.zeros))
 
     # ------------------------------------------------------------------ the sub-envs
     def render(self):

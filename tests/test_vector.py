@@ -64,6 +64,20 @@ def test_native_steps_as_sync_does(env_id, mode):
     native.close()
 
 
+@pytest.mark.parametrize("env_id", ["MagBot/Reach-v0", "MagBot/SingleTrack-v0"])
+def test_actions_outside_the_space_are_clipped_as_each_env_clips_them(env_id):
+    """The native env checks and clips the whole batch at once, and the envs skip their own check: actions far
+    outside [-1, 1] (float64, float32 and int) step as Sync's envs, each clipping its own."""
+    sync = gym.make_vec(env_id, 3, vectorization_mode="sync")
+    native = gym.make_vec(env_id, 3)
+    assert_same(sync.reset(seed=8), native.reset(seed=8))
+    for k, action in enumerate(5.0 * actions(sync.action_space, 9, seed=3)):
+        batch = [action.astype(np.float64), action, np.rint(action).astype(int)][k % 3]
+        assert_same(sync.step(batch), native.step(batch))
+    sync.close()
+    native.close()
+
+
 @pytest.mark.parametrize("threads", [0, 1, 3])
 def test_any_thread_count_gives_the_same_steps(threads):
     reference = gym.make_vec("MagBot/Transport-v0", 4, num_threads=2)
@@ -371,9 +385,9 @@ def test_an_idle_worker_has_taken_the_first_period_before_the_next_env_plans():
     submit, command = vector._submit, vector.envs[1]._command
     vector._submit = lambda *args, **kwargs: futures.append(submit(*args, **kwargs)) or futures[-1]
 
-    def command_of_env_1(action):
+    def command_of_env_1(action, checked=False):
         taken.append(futures[0].running() or futures[0].done())  # env 0's period, in a worker by now
-        return command(action)
+        return command(action, checked)
 
     vector.envs[1]._command = command_of_env_1
     for _ in range(20):

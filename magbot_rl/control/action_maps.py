@@ -68,9 +68,10 @@ class GripperDeltaMap:
         n_action = len(self.axes) + int(self.mode_switch)
         object.__setattr__(self, "space", gym.spaces.Box(-1.0, 1.0, (n_action,), np.float32))
 
-    def apply(self, magbot: MagBot, action: np.ndarray) -> CommandReport:
-        """Command ``action`` ``(A [+ 1],)``; raises only for a malformed or non-finite action."""
-        action = validated_action(action, self.space)
+    def apply(self, magbot: MagBot, action: np.ndarray, checked: bool = False) -> CommandReport:
+        """Command ``action`` ``(A [+ 1],)``; raises only for a malformed or non-finite action. ``checked``: it is
+        what :func:`validated_action` returns already (as the native vector env checks a batch at once)."""
+        action = action if checked else validated_action(action, self.space)
         candidate = magbot.gripper_target()
         candidate[self.axis_index] += shaped(action[: len(self.axes)], self.curve) * self.axis_step
         single_track = bool(action[-1] > 0) if self.mode_switch else None
@@ -98,10 +99,10 @@ class MoverDeltaMap:
     def __post_init__(self) -> None:
         object.__setattr__(self, "space", gym.spaces.Box(-1.0, 1.0, (9,), np.float32))
 
-    def apply(self, magbot: MagBot, action: np.ndarray) -> CommandReport:
+    def apply(self, magbot: MagBot, action: np.ndarray, checked: bool = False) -> CommandReport:
         """Command ``action`` ``(9,)`` (movers 1..3 x (x, y, gamma)); raises only for a malformed or non-finite
-        action."""
-        action = validated_action(action, self.space)
+        action (``checked``: as :meth:`GripperDeltaMap.apply`)."""
+        action = action if checked else validated_action(action, self.space)
         return magbot.command_movers(magbot.mover_targets() + shaped(action, self.curve).reshape(3, 3) * MOVER_STEP)
 
     def observation(self, magbot: MagBot) -> np.ndarray:
