@@ -13,7 +13,8 @@ max(python, (python + physics') / C), physics' the physics' core time when C thr
 (:func:`speed_up_bound`).
 Run: ``python benchmarks/bench_vector.py [--task MagBot/Reach-v0] [--sizes 1 2 4 8 16] [--steps 50] [--repeats 3]``;
 ``--added-work``: only the ratio at ``--threads-at`` with Python (GIL held) or C (GIL released) work added to every
-env step of both vectorisers (:func:`extra_work`), what moves the ratio.
+env step of both vectorisers (:func:`extra_work`), what moves the ratio; ``--timeline``: only where the native env's
+step time goes at ``--threads-at`` (:func:`timeline`).
 """
 
 from __future__ import annotations
@@ -182,6 +183,48 @@ def info_batching(task: str, n: int, repeats: int) -> tuple[float, float]:
     return statistics.median(gymnasium_s) / 200 * 1e6, statistics.median(native_s) / 200 * 1e6
 
 
+def timeline(task: str, n: int, steps: int) -> dict[str, float]:
+    """Where a native vector step's time goes at N = ``n`` (default threads), from ``run_period`` timed in every
+    thread over ``steps`` seeded random steps (the first 5 not counted): medians, in ms, of the step, of when the
+    workers' first period starts, of how long they idle after their last, of their first period's wall and CPU time
+    (the CPU time of the thread: what is left is waiting, for the GIL or the core) against their later periods',
+    and of the calling thread's physics per step."""
+    import threading
+
+    from magbot_rl.sim.simulation import Simulation
+
+    run, records = Simulation.run_period, []
+
+    def timed(sim, *args):
+        begin, cpu = time.perf_counter(), time.thread_time()
+        run(sim, *args)
+        records.append((threading.get_ident(), begin, time.perf_counter(), time.thread_time() - cpu))
+
+    vector = make(task, "native", n)
+    vector.reset(seed=0)
+    rng = np.random.default_rng(0)
+    caller, rows = threading.get_ident(), []
+    Simulation.run_period = timed
+    try:
+        for k in range(steps + 5):
+            records.clear()
+            begin = time.perf_counter()
+            vector.step(rng.uniform(-1, 1, vector.action_space.shape).astype(np.float32))
+            end = time.perf_counter()
+            worker = [r for r in records if r[0] != caller]
+            if k < 5 or not worker:
+                continue
+            later = [r[2] - r[1] for r in worker[1:]] or [np.nan]
+            rows.append([end - begin, worker[0][1] - begin, end - max(r[2] for r in worker),
+                         worker[0][2] - worker[0][1], worker[0][3], statistics.median(later),
+                         sum(r[2] - r[1] for r in records if r[0] == caller)])  # fmt: skip
+    finally:
+        Simulation.run_period = run
+        vector.close()
+    names = ("step", "first_start", "idle_at_end", "first_wall", "first_cpu", "later_wall", "caller_physics")
+    return dict(zip(names, np.nanmedian(np.array(rows), axis=0) * 1e3))
+
+
 @contextlib.contextmanager
 def extra_work(python_us: float = 0.0, c_us: float = 0.0):
     """Every env step, in every vectoriser of this process, does ``python_us`` more of Python holding the GIL (a
@@ -221,6 +264,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=50, help="vector steps per timing")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads-at", type=int, default=8, help="N of the thread-scaling table")
+    parser.add_argument("--timeline", action="store_true", help="only this: where a native step's time goes")
     parser.add_argument(
         "--added-work",
         action="store_true",
@@ -228,6 +272,14 @@ def main() -> None:
     )
     args = parser.parse_args()
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    if args.timeline:
+        n, parts = args.threads_at, timeline(args.task, args.threads_at, 20 * args.steps)
+        print(f"{args.task}, N = {n}, {cores} cores, {default_threads(n)} worker(s); medians over {20 * args.steps} "
+              f"steps, ms: step {parts['step']:.3f}; the workers' first period starts at {parts['first_start']:.3f} "
+              f"and takes {parts['first_wall']:.3f} ({parts['first_cpu']:.3f} of CPU), their later ones "
+              f"{parts['later_wall']:.3f}; they idle {parts['idle_at_end']:.3f} after their last; the calling "
+              f"thread's physics {parts['caller_physics']:.3f}")  # fmt: skip
+        return
     if args.added_work:
         n = args.threads_at
         print(f"{args.task}, N = {n}, {cores} cores: native/sync with work added to every env step of both "

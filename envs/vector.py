@@ -2,12 +2,15 @@
 Python of the others.
 
 ``gymnasium.make_vec("MagBot/Reach-v0", num_envs=8)`` builds it (``vectorization_mode="vector_entry_point"``, the
-default for these ids). One step: every env's action is checked first (one ``ValueError`` names the env and
-changes nothing), then each env in turn plans its period in Python and hands its physics (``mujoco.rollout``, which
-releases the GIL) to a thread pool, so that the 40 physics steps of the first envs run while the later ones plan;
-the calling thread hands the first period to each idle worker (it waits until the worker has it: otherwise the
-worker waits for the GIL), reads each env's outcome as soon as its period has run and, where none is ready, runs a
-period no worker has started. Each env keeps its own ``MjData``, so the results are bit-identical to
+default for these ids). One step: every env's action is checked and clipped first, the batch at once (one
+``ValueError`` names the env and changes nothing), then each env in turn plans its period in Python and hands its
+physics (``mujoco.rollout``, which releases the GIL) to a thread pool, so that the 40 physics steps of the first
+envs run while the later ones plan; the calling thread hands the first period to each idle worker (it waits until
+the worker has it: otherwise the worker waits for the GIL). Then it reads each env's outcome as soon as its period
+has run (and puts its info into the step's batch at once) and, where none is ready, takes back a period no worker
+has started and runs it in parts of :data:`PART_STEPS`, looking at the others between parts; a worker gone idle
+while an outcome waits gets the rest of that period. Each env keeps its own ``MjData``, and a period in parts gives
+what one call gives (``Simulation.run_period``), so the results are bit-identical to
 :class:`gymnasium.vector.SyncVectorEnv` over ``gymnasium.make`` of the same id on the same seeds: autoreset
 (all three :class:`~gymnasium.vector.AutoresetMode`), the time limit, ``final_obs`` / ``final_info`` and the
 batched infos included (tests/test_vector.py checks this step by step).
@@ -302,7 +305,9 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
 
         The calling thread does all the Python (commands and plans, then outcomes) and physics only where it has
         no Python to do: it reads any env whose period has run before it runs a period no worker has started
-        (the last queued first), so that the pool's workers are idle as little as possible."""
+        (the last queued first), in parts, so that it reads the others' outcomes soon after they are ready and,
+        where a worker has gone idle meanwhile, hands it the rest: the pool's workers are idle as little as
+        possible."""
         if self.closed:
             raise RuntimeError("the vector env is closed")
         if not self._started.all():
