@@ -239,15 +239,15 @@ def extra_work(python_us: float = 0.0, c_us: float = 0.0):
     hashlib.sha256(blob)
     size = int(len(blob) * c_us * 1e-6 / (time.perf_counter() - begin))
 
-    def slower_command(env, action):
+    def slower_command(env, action, checked=False):
         end = time.perf_counter() + python_us * 1e-6
         while time.perf_counter() < end:
             pass
-        return command(env, action)
+        return command(env, action, checked)
 
-    def slower_run(sim):
-        run(sim)
-        if size:
+    def slower_run(sim, start=0, stop=None):
+        run(sim, start, stop)
+        if size and stop in (None, sim.steps_per_period):  # once a period, after its last part
             hashlib.sha256(blob[:size])  # releases the GIL for buffers over 2 kB
 
     MagBotEnv._command, Simulation.run_period = slower_command, slower_run

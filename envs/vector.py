@@ -33,7 +33,7 @@ from magbot_rl.control.action_maps import validated_action
 from magbot_rl.tasks import TASKS
 
 Step = tuple  # (observation, reward, terminated, truncated, info) of one env
-PART_STEPS = 20  # physics steps the calling thread runs between looks at the other envs (half a period)
+PART_STEPS = 20  # physics steps the calling thread runs between looks at the other envs (half a 40 ms period)
 
 
 def default_threads(num_envs: int) -> int:
@@ -157,10 +157,11 @@ def _assemble(layout: tuple, arrays: list, present: np.ndarray) -> dict:
 
 
 class InfoBatcher:
-    """One step's infos batched env by env as they come, to what :func:`batched_infos` gives for them all: on the
-    layout (keys, kinds, types) of the last step's infos, each env's info fills preallocated arrays as soon as it
-    is read, so that little is left to do once the last env's is. Where an info is off the layout (other keys or
-    types, as in a step where an env resets), the step falls back to :func:`batched_infos`."""
+    """One step's infos batched env by env as they come, to what :func:`batched_infos` gives for them all: on a
+    layout (keys, kinds, types: env 0's info of the last step that fell back), each env's info fills preallocated
+    arrays as soon as it is read, so that little is left to do once the last env's is. Where an info is off the
+    layout (other keys or types, as in a step where an env resets), the step falls back to :func:`batched_infos`
+    and takes its env 0's info as the next layout."""
 
     def __init__(self, num_envs: int) -> None:
         self.num_envs = num_envs
@@ -197,6 +198,10 @@ def _run_taken(sim, start: int, taken: threading.Event | None) -> None:
     if taken is not None:
         taken.set()
     sim.run_period(start)
+
+
+class _Here(Future):
+    """The future of a period the calling thread runs itself (in parts): done once it has run to its end."""
 
 
 class MagBotVectorEnv(gym.vector.VectorEnv):
@@ -298,9 +303,9 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
         truncations = np.array([s[3] for s in steps], dtype=np.bool_)
         return observations, rewards, terminations, truncations, self._info_batcher.result()
 
-    def step_each(self, actions, infos: InfoBatcher | None = None) -> list[Step]:
+    def step_each(self, actions, batcher: InfoBatcher | None = None) -> list[Step]:
         """What :meth:`step` returns, per env: ``(observation, reward, terminated, truncated, info)``. Where an
-        env ends, SAME_STEP mode resets it and puts ``final_obs`` and ``final_info`` in its info. ``infos``: where
+        env ends, SAME_STEP mode resets it and puts ``final_obs`` and ``final_info`` in its info. ``batcher``: where
         each env's info goes as soon as it is read.
 
         The calling thread does all the Python (commands and plans, then outcomes) and physics only where it has
@@ -322,14 +327,15 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 f"envs {np.flatnonzero(self._ended).tolist()} have ended: with autoreset_mode DISABLED, reset them "
                 "(reset(options={'reset_mask': ...})) before the next step"
             )
-        reports, running, results = {}, {}, {}
+        reports, running, results, entered = {}, {}, {}, []
         part = None  # [env, next physics step] of the period this thread runs in parts
         try:
             for k, i in enumerate(np.flatnonzero(~resetting)):  # each env's commands, then its physics in the pool
                 env = self.envs[i]
+                entered.append(i)  # from here on, where the step raises, only a reset makes this env whole
                 reports[i] = env._command(actions[i], checked=True)
                 env.sim.begin_period()
-                running[i] = self._submit(env.sim, 0, idle=k < self.num_threads)  # idle since the last step
+                self._submit(running, i, 0, idle=k < self.num_threads)  # a worker idle since the last step
             queued = list(running)  # periods a worker may not have started yet
             unread = list(range(self.num_envs))  # envs whose outcome is not read yet
             while unread:
@@ -337,12 +343,12 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 if ready:
                     unread = [i for i in unread if i not in ready]
                     if part is not None and self._worker_free(running, part[0]):  # the rest to the free worker
-                        j, start = part
-                        running[j], part = self._submit(self.envs[j].sim, start, idle=True), None
+                        (j, start), part = part, None
+                        self._submit(running, j, start, idle=True)
                     for i in ready:
                         results[i] = self._finish(i, reports.get(i), running.get(i))
-                        if infos is not None:
-                            infos.add(i, results[i][4])
+                        if batcher is not None:
+                            batcher.add(i, results[i][4])
                     continue
                 if part is None:
                     part = self._take_queued(queued, running)
@@ -358,19 +364,20 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                     part = None
             return [results[i] for i in range(self.num_envs)]
         except BaseException:
-            wait([f for i, f in running.items() if part is None or i != part[0]])  # never leave a period running
-            for i in running:  # envs whose period ran but was not read: only a reset makes them whole again
+            # Cancel the periods no worker has started (in a forked process none ever would), wait for the others.
+            wait([f for f in running.values() if not isinstance(f, _Here) and not f.cancel()])
+            for i in entered:  # envs commanded but not read: only a reset makes them whole again
                 if i not in results:
                     self._started[i] = False
             raise
 
     def _take_queued(self, queued: list, running: dict) -> list | None:
         """``[env, 0]`` of the last queued period no worker has started, taken back from the pool to run here (in
-        parts; its future is done once it has run to its end), None where there is none."""
+        parts), None where there is none."""
         while queued:
             j = queued.pop()
             if running[j].cancel():
-                running[j] = Future()
+                running[j] = _Here()
                 return [j, 0]
         return None
 
@@ -398,26 +405,26 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
             self._ended[i] = terminated or truncated
         return observation, reward, terminated, truncated, info
 
-    def _submit(self, sim, start: int, idle: bool) -> Future:
-        """``sim``'s period from physics step ``start`` in the pool (without one, here and now). With ``idle`` (a
-        worker has nothing to do), wait until a worker has taken it: in Python this thread releases the GIL only
-        for moments and takes it straight back, so the worker would get the GIL only when this thread blocks, after
-        planning every env (about a millisecond at N = 8). Where no worker takes it (a pool without live threads,
-        as in a forked process), run it here."""
+    def _submit(self, running: dict, i: int, start: int, idle: bool) -> None:
+        """Env ``i``'s period from physics step ``start`` in the pool (without one, here and now), its future in
+        ``running[i]`` at once. With ``idle`` (a worker has nothing to do), wait until a worker has taken it: in
+        Python this thread releases the GIL only for moments and takes it straight back, so the worker would get
+        the GIL only when this thread blocks, after planning every env (about a millisecond at N = 8). Where no
+        worker takes it (a pool without live threads, as in a forked process), run it here."""
+        sim = self.envs[i].sim
         if self._pool is not None:
             taken = threading.Event() if idle else None
-            future = self._pool.submit(_run_taken, sim, start, taken)
+            running[i] = future = self._pool.submit(_run_taken, sim, start, taken)
             if taken is None:
-                return future
+                return
             while not taken.wait(0.005) and not future.done():
                 if future.cancel():
                     break
             else:
-                return future
-        done: Future = Future()
+                return
+        running[i] = _Here()
         sim.run_period(start)
-        done.set_result(None)
-        return done
+        running[i].set_result(None)
 
     def _checked_actions(self, actions, acting: np.ndarray) -> np.ndarray:
         """One action per env ``(N, A)`` float64 clipped into the action space, those of the ``acting`` envs (the
@@ -434,7 +441,7 @@ class MagBotVectorEnv(gym.vector.VectorEnv):
                 validated_action(batch[i], space)
             except ValueError as error:
                 raise ValueError(f"env {i}: {error}") from None
-        return np.clip(batch, space.low, space.high)
+        return batch  # no env acts: every one resets and ignores its action, as in SyncVectorEnv
 
     def _batch(self, observations: list):
         """The envs' observations in a new batch (a copy whatever ``copy`` says: it is never written again)."""

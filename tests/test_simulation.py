@@ -438,9 +438,10 @@ def test_physics_warnings_count_until_reset_and_never_reset_the_scene():
 
 @pytest.mark.parametrize("env_id", ["envs:MagBot/Reach-v0", "envs:MagBot/PickPlace-v0"])
 def test_a_period_run_in_parts_gives_what_one_call_gives(env_id):
-    """The native vector env runs some periods in parts (``run_period(start, stop)``), possibly in two threads:
-    every split gives, to the bit, the state, warm start, recorded states, sensors and warnings of one call; also
-    where the physics halts at a warning (a NaN warm start here), after which the rest holds the halted state."""
+    """The native vector env runs some periods in parts (``run_period(start, stop)``): every split gives, to the
+    bit, the state, warm start, recorded states, sensors and warnings of one call; also where the physics halts at a
+    warning (a NaN warm start here), inside a part of 10 steps followed by three more and at the end of a one-step
+    part, after which the rest holds the halted state."""
     import copy
 
     env = gymnasium.make(env_id).unwrapped
@@ -450,7 +451,7 @@ def test_a_period_run_in_parts_gives_what_one_call_gives(env_id):
     for t in range(12):
         report = env._command(rng.uniform(-1, 1, env.action_space.shape))
         env.sim.begin_period()
-        if t in (5, 9):
+        if t in (4, 9):  # splits (10, 20, 30) and (1,)
             env.sim.data.qacc_warmstart[:] = np.nan
         parts = copy.deepcopy(env.sim)
         env.sim.run_period()

@@ -14,6 +14,7 @@ import envs
 from envs.vector import MagBotVectorEnv, batched_infos
 from magbot_rl.multiagent import make_parallel_env
 from magbot_rl.native_vec import NativeVecEnv
+from magbot_rl.sim.simulation import Simulation
 from magbot_rl.training import make_env
 
 TIME_LIMIT = 12  # steps: short, so that the runs below cross episode ends
@@ -95,21 +96,25 @@ def test_periods_run_in_parts_and_handed_between_threads_step_as_sync_does(monke
     monkeypatch.setattr(envs.vector, "PART_STEPS", 7)
     monkeypatch.setattr(MagBotVectorEnv, "_worker_free", lambda self, running, own: free)
     starts, submit = [], MagBotVectorEnv._submit
-    monkeypatch.setattr(MagBotVectorEnv, "_submit", lambda self, sim, start, idle: starts.append(start)
-                        or submit(self, sim, start, idle))  # fmt: skip
+    monkeypatch.setattr(MagBotVectorEnv, "_submit", lambda self, running, i, start, idle: starts.append(start)
+                        or submit(self, running, i, start, idle))  # fmt: skip
+    parts, run = [], Simulation.run_period
+    monkeypatch.setattr(Simulation, "run_period", lambda sim, *args: parts.append(args) or run(sim, *args))
     sync = gym.make_vec("MagBot/PickPlace-v0", 4, vectorization_mode="sync", max_episode_steps=TIME_LIMIT)
     native = gym.make_vec("MagBot/PickPlace-v0", 4, num_threads=1, max_episode_steps=TIME_LIMIT)
     assert_same(sync.reset(seed=5), native.reset(seed=5))
+    parts.clear()
     for action in actions(sync.action_space, 2 * TIME_LIMIT + 3):
         assert_same(sync.step(action), native.step(action))
-    assert any(start > 0 for start in starts) == free  # rests were handed on (from 7 or 14 steps in), or none
+    assert (0, 7) in parts  # periods ran in parts here
+    assert any(start > 0 for start in starts) == free  # and rests were handed on (at 7, 14, ... steps), or none
     sync.close()
     native.close()
 
 
 def test_a_step_that_raises_while_this_thread_runs_a_period_in_parts_waits_for_the_workers(monkeypatch):
-    """An outcome that raises while the calling thread is half way through a period: the step raises (once the
-    worker's periods have run to their end: none is left running) and the envs not read must be reset."""
+    """An outcome that raises while the calling thread is half way through a period: the step raises, with no
+    period left running in a worker (one not started is cancelled), and the envs not read must be reset."""
     import threading
     import time
 
@@ -117,11 +122,12 @@ def test_a_step_that_raises_while_this_thread_runs_a_period_in_parts_waits_for_t
     native = MagBotVectorEnv(3, "MagBot/Reach-v0", num_threads=1)
     native.reset(seed=0)
     sims = [env.sim for env in native.envs]
-    runs, parts = [sim.run_period for sim in sims], []
-    sims[0].run_period = lambda *args: time.sleep(0.03) or runs[0](*args)  # the worker's first period
+    runs, parts, events = [sim.run_period for sim in sims], [], []
+    sims[0].run_period = lambda *args: time.sleep(0.1) or runs[0](*args)  # the worker's first period, 0.1 s
     sims[2].run_period = lambda *args: parts.append(args) or time.sleep(0.02) or runs[2](*args)  # taken back here
-    ran = []
-    sims[1].run_period = lambda *args: time.sleep(0.03) or runs[1](*args) or ran.append(args)  # in the worker next
+    sims[1].run_period = lambda *args: (
+        events.append("begin") or time.sleep(0.03) or runs[1](*args) or events.append("end")
+    )  # queued behind env 0 in the worker
     native.envs[0]._outcome = lambda *args: (_ for _ in ()).throw(KeyError("a bug in a task"))
     raised = []
     stepping = threading.Thread(target=lambda: _raised(native, raised), daemon=True)
@@ -130,9 +136,55 @@ def test_a_step_that_raises_while_this_thread_runs_a_period_in_parts_waits_for_t
     assert not stepping.is_alive(), "the step hangs"
     assert isinstance(raised[0], KeyError)
     assert parts[:2] == [(0, 5), (5, 10)] and len(parts) < 8  # env 2's period was running here, in parts
-    assert ran == [(0,)]  # the step raised only after env 1's period had run in the worker (not read)
+    assert events in ([], ["begin", "end"])  # env 1's period cancelled, or run to its end before the step raised
     assert not native._started.any()
     native.close()
+
+
+def test_a_command_that_raises_leaves_the_envs_it_reached_to_be_reset(monkeypatch):
+    """A task's command that raises for env 1: env 0 (its period handed to the pool) and env 1 (commanded) must be
+    reset before they step again; env 2, not reached, is whole."""
+    native = MagBotVectorEnv(3, "MagBot/Reach-v0", num_threads=1)
+    native.reset(seed=0)
+    monkeypatch.setattr(native.envs[1], "_command", lambda *args, **kwargs: (_ for _ in ()).throw(KeyError("bug")))
+    with pytest.raises(KeyError, match="bug"):
+        native.step(np.zeros(native.action_space.shape, np.float32))
+    assert native._started.tolist() == [False, False, True]
+    native.close()
+
+
+def test_a_forked_copy_whose_step_raises_does_not_hang():
+    """In a forked process the pool has no threads: a step that raises there cancels the periods queued for them
+    instead of waiting for them for ever."""
+    import multiprocessing
+
+    vector = MagBotVectorEnv(3, "MagBot/Reach-v0", num_threads=1)
+    vector.reset(seed=0)
+    vector.step(np.zeros(vector.action_space.shape, np.float32))  # the pool's thread exists now
+    vector.envs[0]._outcome = _broken_outcome
+    context = multiprocessing.get_context("fork")
+    results = context.Queue()
+    child = context.Process(target=_raise_in_child, args=(vector, results))
+    child.start()
+    try:
+        raised = results.get(timeout=60)  # queue.Empty, a failure, if the child hangs
+        child.join(timeout=60)
+    finally:
+        child.kill()
+    assert raised == ("KeyError", [False, False, False])
+    vector.close()
+
+
+def _broken_outcome(*args):
+    raise KeyError("a bug in a task")
+
+
+def _raise_in_child(vector, results) -> None:
+    try:
+        vector.step(np.zeros(vector.action_space.shape, np.float32))
+        results.put(("no error", vector._started.tolist()))
+    except KeyError:
+        results.put(("KeyError", vector._started.tolist()))
 
 
 def _raised(vector, raised: list) -> None:
@@ -175,6 +227,21 @@ def test_the_action_of_an_env_that_resets_is_ignored_as_sync_ignores_it():
     assert_same(sync.step(ignored), native.step(ignored))
     with pytest.raises(ValueError, match="env 0: action contains NaN"):
         native.step(ignored)  # now they act again
+
+
+def test_actions_of_any_shape_are_ignored_where_every_env_resets():
+    """A step where every env resets (NextStep, after a common time limit) ignores the actions, as Sync does, even of
+    a wrong shape; the next step, where they act, refuses that shape in the env's words."""
+    sync = gym.make_vec("MagBot/Reach-v0", 2, vectorization_mode="sync", max_episode_steps=1)
+    native = gym.make_vec("MagBot/Reach-v0", 2, max_episode_steps=1)
+    assert_same(sync.reset(seed=1), native.reset(seed=1))
+    assert_same(sync.step(np.zeros(sync.action_space.shape)), native.step(np.zeros(native.action_space.shape)))
+    wrong = np.zeros((2, native.single_action_space.shape[0] - 1))
+    assert_same(sync.step(wrong), native.step(wrong))
+    with pytest.raises(ValueError, match=r"env 0: action must have shape \(3,\), got \(2,\)"):
+        native.step(wrong)
+    sync.close()
+    native.close()
 
 
 def test_a_step_that_raises_leaves_no_half_stepped_env(monkeypatch):
@@ -343,7 +410,7 @@ def test_infos_batched_env_by_env_as_they_come_are_what_batched_infos_gives(monk
         [info(), info(r=2.5), info(why="success")],  # the layout (fallback: there is none yet), then on it
         [info(why="success"), info(n=3), info(v=np.ones(3))],
         [info(), info(n=3.5), info()],  # a float where env 0 has an int: the int array casts it
-        [info(why=1.0), info(), info()],  # env 0's value decides: a float array, None in it is refused below
+        [info(why=1.0), info(), info()],  # env 0's value decides: a float array, the others' None NaN in it
         [info(), info(ok=np.bool_(False)), info()],
         [info(), {k: v for k, v in info().items() if k != "r"}, info()],  # a key less
         [info(), {"v": None, **info()}, info()],  # a key moved to the front
@@ -383,7 +450,9 @@ def test_an_idle_worker_has_taken_the_first_period_before_the_next_env_plans():
     vector.reset(seed=0)
     futures, taken = [], []
     submit, command = vector._submit, vector.envs[1]._command
-    vector._submit = lambda *args, **kwargs: futures.append(submit(*args, **kwargs)) or futures[-1]
+    vector._submit = lambda running, i, *args, **kwargs: (
+        submit(running, i, *args, **kwargs) or futures.append(running[i])
+    )
 
     def command_of_env_1(action, checked=False):
         taken.append(futures[0].running() or futures[0].done())  # env 0's period, in a worker by now
