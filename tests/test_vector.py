@@ -156,27 +156,35 @@ def test_a_command_that_raises_leaves_the_envs_it_reached_to_be_reset(monkeypatc
 def test_a_forked_copy_whose_step_raises_does_not_hang():
     """In a forked process the pool has no threads: a step that raises there cancels the periods queued for them
     instead of waiting for them for ever."""
-    import multiprocessing
 
     vector = MagBotVectorEnv(3, "MagBot/Reach-v0", num_threads=1)
     vector.reset(seed=0)
     vector.step(np.zeros(vector.action_space.shape, np.float32))  # the pool's thread exists now
     vector.envs[0]._outcome = _broken_outcome
-    context = multiprocessing.get_context("fork")
-    results = context.Queue()
-    child = context.Process(target=_raise_in_child, args=(vector, results))
-    child.start()
-    try:
-        raised = results.get(timeout=60)  # queue.Empty, a failure, if the child hangs
-        child.join(timeout=60)
-    finally:
-        child.kill()
+    raised, _ = _in_forked_child(_raise_in_child, vector)
     assert raised == ("KeyError", [False, False, False])
     vector.close()
 
 
 def _broken_outcome(*args):
     raise KeyError("a bug in a task")
+
+
+def _in_forked_child(target, *args):
+    """What ``target(*args, results)`` puts into ``results`` in a forked process, and the process's exit code;
+    ``queue.Empty`` (a failure) if the child hangs."""
+    import multiprocessing
+
+    context = multiprocessing.get_context("fork")
+    results = context.Queue()
+    child = context.Process(target=target, args=(*args, results))
+    child.start()
+    try:
+        result = results.get(timeout=60)
+        child.join(timeout=60)
+    finally:
+        child.kill()
+    return result, child.exitcode
 
 
 def _raise_in_child(vector, results) -> None:
@@ -473,21 +481,12 @@ def _step_in_child(vector, action, results) -> None:
 def test_a_forked_copy_steps_without_its_pool_threads():
     """A process forked from one holding a vector env (fork-based multiprocessing) has the pool but none of its
     threads: the calling thread runs the period no worker takes, and the child steps as the parent does."""
-    import multiprocessing
 
     vector = MagBotVectorEnv(2, "MagBot/Reach-v0", num_threads=1)
     vector.reset(seed=0)
     action = np.full(vector.action_space.shape, 0.5)
     vector.step(action)  # the pool's thread exists now
-    context = multiprocessing.get_context("fork")
-    results = context.Queue()
-    child = context.Process(target=_step_in_child, args=(vector, action, results))
-    child.start()
-    try:
-        child_step = results.get(timeout=60)  # queue.Empty, a failure, if the child hangs
-        child.join(timeout=60)
-    finally:
-        child.kill()
-    assert child.exitcode == 0
+    child_step, exitcode = _in_forked_child(_step_in_child, vector, action)
+    assert exitcode == 0
     assert_same(vector.step(action)[:4], child_step)
     vector.close()
