@@ -53,6 +53,11 @@ def _count(name: str, value, low: int, none_allowed: bool = False) -> int | None
     return int(value)
 
 
+def _array_kind(value) -> bool:
+    """Whether Gymnasium batches an info value of this kind in a typed array (else in an object array)."""
+    return type(value) in (int, float, bool) or isinstance(value, np.number | np.ndarray)
+
+
 def batched_infos(infos: Sequence[dict | None], num_envs: int) -> dict:
     """The envs' infos (None: an env with none) batched as Gymnasium's ``VectorEnv._add_info`` batches them one
     env after another: per key (nested dicts recursively) an array of ``num_envs`` whose type the first env holding
@@ -72,8 +77,7 @@ def batched_infos(infos: Sequence[dict | None], num_envs: int) -> dict:
                 nested[i] = value
             array = batched_infos(nested, num_envs)
         else:
-            simple = type(first) in (int, float, bool) or isinstance(first, np.number | np.ndarray)
-            if key == "final_obs" or not simple:
+            if key == "final_obs" or not _array_kind(first):
                 array = np.full(num_envs, None, dtype=object)
             elif isinstance(first, np.ndarray):
                 array = np.zeros((num_envs, *first.shape), dtype=first.dtype)
@@ -94,7 +98,7 @@ def _layout(info: dict) -> tuple:
     for key, value in info.items():
         if isinstance(value, dict) and key != "final_obs":
             layout.append((key, "nested", _layout(value)))
-        elif key == "final_obs" or not (type(value) in (int, float, bool) or isinstance(value, np.number | np.ndarray)):
+        elif key == "final_obs" or not _array_kind(value):
             layout.append((key, "object", None))
         elif isinstance(value, np.ndarray):
             layout.append((key, "array", (np.ndarray, value.shape, value.dtype)))
@@ -134,7 +138,7 @@ def _fill(layout: tuple, info: dict, i: int, arrays: list) -> bool:
         elif kind == "object":
             if isinstance(value, dict) and key != "final_obs":
                 return False
-            if i == 0 and key != "final_obs" and _layout({key: value})[0][1] != "object":
+            if i == 0 and key != "final_obs" and _array_kind(value):
                 return False
             array[i] = value
         else:
