@@ -128,7 +128,7 @@ def test_a_step_that_raises_while_this_thread_runs_a_period_in_parts_waits_for_t
     sims[1].run_period = lambda *args: (
         events.append("begin") or time.sleep(0.03) or runs[1](*args) or events.append("end")
     )  # queued behind env 0 in the worker
-    native.envs[0]._outcome = lambda *args: (_ for _ in ()).throw(KeyError("a bug in a task"))
+    native.envs[0]._outcome = _a_bug
     raised = []
     stepping = threading.Thread(target=lambda: _raised(native, raised), daemon=True)
     stepping.start()
@@ -146,7 +146,7 @@ def test_a_command_that_raises_leaves_the_envs_it_reached_to_be_reset(monkeypatc
     reset before they step again; env 2, not reached, is whole."""
     native = MagBotVectorEnv(3, "MagBot/Reach-v0", num_threads=1)
     native.reset(seed=0)
-    monkeypatch.setattr(native.envs[1], "_command", lambda *args, **kwargs: (_ for _ in ()).throw(KeyError("bug")))
+    monkeypatch.setattr(native.envs[1], "_command", _a_bug)
     with pytest.raises(KeyError, match="bug"):
         native.step(np.zeros(native.action_space.shape, np.float32))
     assert native._started.tolist() == [False, False, True]
@@ -160,13 +160,14 @@ def test_a_forked_copy_whose_step_raises_does_not_hang():
     vector = MagBotVectorEnv(3, "MagBot/Reach-v0", num_threads=1)
     vector.reset(seed=0)
     vector.step(np.zeros(vector.action_space.shape, np.float32))  # the pool's thread exists now
-    vector.envs[0]._outcome = _broken_outcome
+    vector.envs[0]._outcome = _a_bug
     raised, _ = _in_forked_child(_raise_in_child, vector)
     assert raised == ("KeyError", [False, False, False])
     vector.close()
 
 
-def _broken_outcome(*args):
+def _a_bug(*args, **kwargs):
+    """A task's command or outcome with a bug in it."""
     raise KeyError("a bug in a task")
 
 
@@ -256,11 +257,7 @@ def test_a_step_that_raises_leaves_no_half_stepped_env(monkeypatch):
     native = gym.make_vec("MagBot/Reach-v0", 3)
     native.reset(seed=0)
     outcome = native.envs[1]._outcome
-
-    def broken(*args):
-        raise KeyError("a bug in a task")
-
-    monkeypatch.setattr(native.envs[1], "_outcome", broken)
+    monkeypatch.setattr(native.envs[1], "_outcome", _a_bug)
     with pytest.raises(KeyError, match="a bug in a task"):
         native.step(np.zeros(native.action_space.shape, np.float32))
     monkeypatch.setattr(native.envs[1], "_outcome", outcome)
